@@ -1,0 +1,1 @@
+//! Self-position and waypoint particle filters with mutual feedback.

@@ -1,0 +1,184 @@
+//! Points and rigid 2-D transforms.
+
+use serde::{Deserialize, Serialize};
+
+/// Wraps an angle into `(-pi, pi]`.
+pub fn normalize_angle(a: f64) -> f64 {
+    use std::f64::consts::PI;
+    let mut r = a % (2.0 * PI);
+    if r > PI {
+        r -= 2.0 * PI;
+    } else if r <= -PI {
+        r += 2.0 * PI;
+    }
+    r
+}
+
+/// A point (or free vector) in a plane, metres.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Point2 {
+    /// x, metres.
+    pub x: f64,
+    /// y, metres.
+    pub y: f64,
+}
+
+impl Point2 {
+    /// A point from its coordinates.
+    pub const fn new(x: f64, y: f64) -> Self {
+        Self { x, y }
+    }
+    /// Euclidean length of the vector from the origin.
+    pub fn norm(self) -> f64 {
+        self.x.hypot(self.y)
+    }
+    /// Distance to another point.
+    pub fn distance(self, other: Point2) -> f64 {
+        (self - other).norm()
+    }
+    /// Dot product.
+    pub fn dot(self, other: Point2) -> f64 {
+        self.x * other.x + self.y * other.y
+    }
+    /// z component of the cross product (positive when `other` is to the left).
+    pub fn cross(self, other: Point2) -> f64 {
+        self.x * other.y - self.y * other.x
+    }
+    /// Unit vector in the same direction; `None` for a (near) zero vector.
+    pub fn normalized(self) -> Option<Point2> {
+        let n = self.norm();
+        (n > 1e-12).then(|| Point2::new(self.x / n, self.y / n))
+    }
+    /// The vector rotated by +90 degrees.
+    pub fn perp(self) -> Point2 {
+        Point2::new(-self.y, self.x)
+    }
+    /// Scales the vector.
+    pub fn scale(self, s: f64) -> Point2 {
+        Point2::new(self.x * s, self.y * s)
+    }
+    /// True when both coordinates are finite.
+    pub fn is_finite(self) -> bool {
+        self.x.is_finite() && self.y.is_finite()
+    }
+}
+
+impl std::ops::Add for Point2 {
+    type Output = Point2;
+    fn add(self, o: Point2) -> Point2 {
+        Point2::new(self.x + o.x, self.y + o.y)
+    }
+}
+
+impl std::ops::Sub for Point2 {
+    type Output = Point2;
+    fn sub(self, o: Point2) -> Point2 {
+        Point2::new(self.x - o.x, self.y - o.y)
+    }
+}
+
+/// A planar pose: position and heading (yaw, radians, counter-clockwise).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Pose2 {
+    /// x, metres.
+    pub x: f64,
+    /// y, metres.
+    pub y: f64,
+    /// Heading, radians, in `(-pi, pi]` after [`Pose2::normalized`].
+    pub yaw: f64,
+}
+
+impl Pose2 {
+    /// A pose from its components.
+    pub const fn new(x: f64, y: f64, yaw: f64) -> Self {
+        Self { x, y, yaw }
+    }
+    /// The position part.
+    pub fn position(self) -> Point2 {
+        Point2::new(self.x, self.y)
+    }
+    /// The same pose with its yaw wrapped into `(-pi, pi]`.
+    pub fn normalized(self) -> Pose2 {
+        Pose2::new(self.x, self.y, normalize_angle(self.yaw))
+    }
+    /// `self * other`: `other` is expressed in the frame of `self`.
+    pub fn compose(self, other: Pose2) -> Pose2 {
+        let (s, c) = self.yaw.sin_cos();
+        Pose2::new(
+            self.x + c * other.x - s * other.y,
+            self.y + s * other.x + c * other.y,
+            normalize_angle(self.yaw + other.yaw),
+        )
+    }
+    /// The inverse transform.
+    pub fn inverse(self) -> Pose2 {
+        let (s, c) = self.yaw.sin_cos();
+        Pose2::new(
+            -c * self.x - s * self.y,
+            s * self.x - c * self.y,
+            normalize_angle(-self.yaw),
+        )
+    }
+    /// `self^-1 * other`: `other` expressed in the frame of `self`
+    /// (the relative motion from `self` to `other`).
+    pub fn between(self, other: Pose2) -> Pose2 {
+        self.inverse().compose(other)
+    }
+    /// Maps a point from this pose's frame into the parent frame.
+    pub fn transform_point(self, p: Point2) -> Point2 {
+        let (s, c) = self.yaw.sin_cos();
+        Point2::new(self.x + c * p.x - s * p.y, self.y + s * p.x + c * p.y)
+    }
+    /// Maps a point from the parent frame into this pose's frame.
+    pub fn inverse_transform_point(self, p: Point2) -> Point2 {
+        let (s, c) = self.yaw.sin_cos();
+        let dx = p.x - self.x;
+        let dy = p.y - self.y;
+        Point2::new(c * dx + s * dy, -s * dx + c * dy)
+    }
+    /// True when every component is finite.
+    pub fn is_finite(self) -> bool {
+        self.x.is_finite() && self.y.is_finite() && self.yaw.is_finite()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn close(a: Pose2, b: Pose2) -> bool {
+        (a.x - b.x).abs() < 1e-12
+            && (a.y - b.y).abs() < 1e-12
+            && normalize_angle(a.yaw - b.yaw).abs() < 1e-12
+    }
+
+    #[test]
+    fn compose_with_inverse_is_identity() {
+        let p = Pose2::new(1.5, -2.0, 2.7);
+        assert!(close(p.compose(p.inverse()), Pose2::default()));
+        assert!(close(p.inverse().compose(p), Pose2::default()));
+    }
+
+    #[test]
+    fn between_recovers_relative_motion() {
+        let a = Pose2::new(3.0, 1.0, 0.5);
+        let d = Pose2::new(0.7, -0.2, 0.1);
+        assert!(close(a.between(a.compose(d)), d));
+    }
+
+    #[test]
+    fn point_transform_round_trip() {
+        let p = Pose2::new(-1.0, 4.0, -1.2);
+        let q = Point2::new(0.3, 2.0);
+        let r = p.inverse_transform_point(p.transform_point(q));
+        assert!((r.x - q.x).abs() < 1e-12 && (r.y - q.y).abs() < 1e-12);
+    }
+
+    #[test]
+    fn normalize_angle_wraps_into_half_open_interval() {
+        use std::f64::consts::PI;
+        assert!((normalize_angle(3.0 * PI) - PI).abs() < 1e-12);
+        assert!((normalize_angle(-PI) - PI).abs() < 1e-12);
+        assert!((normalize_angle(0.25) - 0.25).abs() < 1e-15);
+    }
+}

@@ -1,0 +1,1 @@
+//! World, robot and sensor simulation: kinematics, odometry error, LIDAR ray casting.
