@@ -57,7 +57,12 @@ impl Gaussian2 {
 
     /// The covariance as an nalgebra matrix.
     pub fn cov_matrix(&self) -> Matrix2<f64> {
-        Matrix2::new(self.cov[0][0], self.cov[0][1], self.cov[1][0], self.cov[1][1])
+        Matrix2::new(
+            self.cov[0][0],
+            self.cov[0][1],
+            self.cov[1][0],
+            self.cov[1][1],
+        )
     }
 
     fn is_positive_definite(&self) -> bool {
@@ -101,8 +106,8 @@ impl Gaussian2 {
         let cov = lsum
             .try_inverse()
             .ok_or(GaussianError::NotPositiveDefinite)?;
-        let eta = la * Vector2::new(self.mean.x, self.mean.y)
-            + information * Vector2::new(at.x, at.y);
+        let eta =
+            la * Vector2::new(self.mean.x, self.mean.y) + information * Vector2::new(at.x, at.y);
         let mean = cov * eta;
         // Symmetrise against rounding.
         let sxy = 0.5 * (cov[(0, 1)] + cov[(1, 0)]);

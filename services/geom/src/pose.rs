@@ -182,3 +182,22 @@ mod tests {
         assert!((normalize_angle(0.25) - 0.25).abs() < 1e-15);
     }
 }
+
+/// A velocity command or measurement for a differential drive
+/// (`geometry_msgs/Twist` restricted to the plane).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Twist {
+    /// Forward velocity, m/s (negative drives backwards).
+    pub linear: f64,
+    /// Yaw rate, rad/s, counter-clockwise positive.
+    pub angular: f64,
+}
+
+impl Twist {
+    /// A twist from its components.
+    pub const fn new(linear: f64, angular: f64) -> Self {
+        Self { linear, angular }
+    }
+    /// The zero command (stop).
+    pub const ZERO: Twist = Twist::new(0.0, 0.0);
+}

@@ -13,4 +13,6 @@ mod grid;
 mod waypoints;
 
 pub use grid::{Cell, OccupancyGrid};
-pub use waypoints::{Constraint, Waypoint, WaypointList, DEFAULT_SWITCH_RADIUS};
+pub use waypoints::{
+    Constraint, DEFAULT_SWITCH_RADIUS, SequenceEvent, Sequencer, Waypoint, WaypointList,
+};

@@ -47,3 +47,110 @@ pub struct WaypointList {
     /// The waypoints in driving order.
     pub waypoints: Vec<Waypoint>,
 }
+
+/// What happened to the active waypoint in one [`Sequencer::update`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SequenceEvent {
+    /// Still driving towards waypoint `active`.
+    Driving {
+        /// Index of the active waypoint.
+        active: usize,
+    },
+    /// Waypoint `reached` was reached; the next one is now active.
+    Switched {
+        /// The waypoint just reached.
+        reached: usize,
+        /// The new active waypoint.
+        active: usize,
+    },
+    /// The last waypoint was reached: the course is finished.
+    Finished,
+}
+
+/// The waypoint switching rule (paper, section 4.1): the active waypoint
+/// switches to the next when the believed pose comes within the switch radius
+/// of the active *corrected* waypoint. One implementation, used by the
+/// estimator (which owns the active index it publishes) and by the in-process
+/// runner.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sequencer {
+    active: usize,
+    count: usize,
+    switch_radius: f64,
+    finished: bool,
+}
+
+impl Sequencer {
+    /// A sequencer at the first of `count` waypoints.
+    pub fn new(count: usize, switch_radius: f64) -> Self {
+        Self {
+            active: 0,
+            count,
+            switch_radius,
+            finished: count == 0,
+        }
+    }
+    /// Index of the active waypoint (equal to the count once finished).
+    pub fn active(&self) -> usize {
+        if self.finished {
+            self.count
+        } else {
+            self.active
+        }
+    }
+    /// True once the last waypoint was reached.
+    pub fn is_finished(&self) -> bool {
+        self.finished
+    }
+    /// Applies the switching rule for the believed position and the active
+    /// waypoint's corrected position.
+    pub fn update(&mut self, believed: Point2, corrected_active: Point2) -> SequenceEvent {
+        if self.finished {
+            return SequenceEvent::Finished;
+        }
+        if believed.distance(corrected_active) > self.switch_radius {
+            return SequenceEvent::Driving {
+                active: self.active,
+            };
+        }
+        let reached = self.active;
+        if reached + 1 >= self.count {
+            self.finished = true;
+            return SequenceEvent::Finished;
+        }
+        self.active += 1;
+        SequenceEvent::Switched {
+            reached,
+            active: self.active,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sequencer_switches_inside_radius_and_finishes_after_last() {
+        let mut s = Sequencer::new(2, 0.25);
+        let wp0 = Point2::new(0.0, 5.0);
+        let wp1 = Point2::new(3.0, 5.0);
+        assert_eq!(
+            s.update(Point2::new(0.0, 4.7), wp0),
+            SequenceEvent::Driving { active: 0 }
+        );
+        assert_eq!(
+            s.update(Point2::new(0.0, 4.8), wp0),
+            SequenceEvent::Switched {
+                reached: 0,
+                active: 1
+            }
+        );
+        assert_eq!(
+            s.update(Point2::new(2.9, 5.1), wp1),
+            SequenceEvent::Finished
+        );
+        assert!(s.is_finished());
+        assert_eq!(s.active(), 2);
+    }
+}
