@@ -1,0 +1,179 @@
+//! Scans and odometry out of a ROS 1 bag.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use mfnav_geom::{OdomSample, Pose2, Scan};
+
+use crate::bag::{Bag, BagError, RawMessage};
+use crate::rosmsg::{
+    LASER_SCAN, ODOMETRY, StaticTransform, TF_MESSAGE, decode_laser_scan, decode_odometry,
+    decode_tf_message,
+};
+
+/// Which topics [`read_bag`] converts.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct BagReadOptions {
+    /// Topic of the `sensor_msgs/LaserScan` messages; `None` takes every
+    /// topic of that type.
+    pub scan_topic: Option<String>,
+    /// Topic of the `nav_msgs/Odometry` messages; `None` takes every topic
+    /// of that type.
+    pub odom_topic: Option<String>,
+}
+
+/// The scans and odometry of a bag, in file order.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct BagLog {
+    /// Laser scans; `stamp_ns` and `seq` from the message header; `mount`
+    /// from `/tf_static` when it holds the base -> laser transform, else identity.
+    pub scans: Vec<Scan>,
+    /// Odometry samples; `stamp_ns` and `seq` from the message header.
+    pub odom: Vec<OdomSample>,
+    /// `frame_id` of the first scan.
+    pub scan_frame: Option<String>,
+    /// `frame_id` (odometry frame) and `child_frame_id` (robot frame) of the first odometry message.
+    pub odom_frames: Option<(String, String)>,
+    /// Transforms found on `tf2_msgs/TFMessage` topics named `/tf_static`.
+    pub static_transforms: Vec<StaticTransform>,
+    /// Messages not converted, counted by topic (unknown types, other topics).
+    pub skipped: BTreeMap<String, usize>,
+    /// All message records read.
+    pub messages: usize,
+}
+
+/// Reads a bag file and converts its scans and odometry (see [`BagLog`]).
+pub fn read_bag(path: impl AsRef<Path>, options: &BagReadOptions) -> Result<BagLog, BagError> {
+    let bag = Bag::open(path)?;
+    bag_to_log(&bag, options)
+}
+
+/// Converts the scans and odometry of an opened bag.
+pub fn bag_to_log(bag: &Bag, options: &BagReadOptions) -> Result<BagLog, BagError> {
+    let mut log = BagLog::default();
+    for m in bag.messages() {
+        let m = m?;
+        log.messages += 1;
+        let Some(conn) = bag.connection(m.conn) else {
+            continue; // Messages::next already rejects unknown connections.
+        };
+        let wanted = |t: &Option<String>| t.as_ref().is_none_or(|t| *t == conn.topic);
+        let bad = |m: &RawMessage, source| BagError::Message {
+            path: bag.path().to_path_buf(),
+            chunk_offset: m.chunk_offset,
+            inner_offset: m.inner_offset,
+            topic: conn.topic.clone(),
+            msg_type: conn.msg_type.clone(),
+            source,
+        };
+        match conn.msg_type.as_str() {
+            LASER_SCAN if wanted(&options.scan_topic) => {
+                let s = decode_laser_scan(&m.data).map_err(|e| bad(&m, e))?;
+                log.scan_frame.get_or_insert(s.header.frame_id);
+                log.scans.push(s.scan);
+            }
+            ODOMETRY if wanted(&options.odom_topic) => {
+                let o = decode_odometry(&m.data).map_err(|e| bad(&m, e))?;
+                log.odom_frames
+                    .get_or_insert((o.header.frame_id, o.child_frame_id));
+                log.odom.push(o.sample);
+            }
+            TF_MESSAGE if conn.topic == "/tf_static" => {
+                let t = decode_tf_message(&m.data).map_err(|e| bad(&m, e))?;
+                log.static_transforms.extend(t);
+            }
+            _ => *log.skipped.entry(conn.topic.clone()).or_insert(0) += 1,
+        }
+    }
+    if let Some(mount) = log.laser_mount() {
+        for s in &mut log.scans {
+            s.mount = mount;
+        }
+    }
+    Ok(log)
+}
+
+impl BagLog {
+    /// The robot frame -> laser frame transform from `/tf_static`, when there
+    /// is one (robot frame: the odometry's `child_frame_id`, else `base_link`).
+    pub fn laser_mount(&self) -> Option<Pose2> {
+        let laser = self.scan_frame.as_deref()?;
+        let base = self
+            .odom_frames
+            .as_ref()
+            .map_or("base_link", |(_, child)| child.as_str());
+        self.static_transforms
+            .iter()
+            .find(|t| t.parent == base && t.child == laser)
+            .map(|t| t.pose)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bag::{Compression, writer};
+    use crate::rosmsg::encode;
+
+    #[test]
+    fn scans_odometry_and_mount_from_a_synthetic_bag() {
+        let scan = Scan {
+            seq: 1,
+            stamp_ns: 2_000_000_000,
+            angle_min: -1.0,
+            angle_increment: 0.5,
+            range_min: 0.1,
+            range_max: 30.0,
+            ranges: vec![1.0, 2.0, 3.0, 4.0, 5.0],
+            ..Scan::default()
+        };
+        let odom = OdomSample {
+            seq: 4,
+            stamp_ns: 2_100_000_000,
+            pose: Pose2::new(1.0, 2.0, 0.3),
+            linear: 0.5,
+            angular: 0.1,
+        };
+        let conns = [
+            ("/tf_static", TF_MESSAGE),
+            ("/scan", LASER_SCAN),
+            ("/odom", ODOMETRY),
+            ("/chatter", "std_msgs/String"),
+            ("/scan2", LASER_SCAN),
+        ];
+        let mount = Pose2::new(0.2, 0.0, 0.0);
+        let msgs = vec![
+            (0, 1, encode::tf("base_link", "laser", mount)),
+            (1, 2, encode::laser_scan(&scan, "laser")),
+            (2, 3, encode::odometry(&odom)),
+            (3, 4, b"\x02\x00\x00\x00hi".to_vec()),
+            (4, 5, encode::laser_scan(&scan, "laser2")),
+        ];
+        let bytes = writer::write_bag(&conns, &msgs, Compression::Lz4, 2);
+        let bag = Bag::from_bytes("s.bag", bytes).unwrap();
+        let opts = BagReadOptions {
+            scan_topic: Some("/scan".into()),
+            odom_topic: None,
+        };
+        let log = bag_to_log(&bag, &opts).unwrap();
+        assert_eq!(log.messages, 5);
+        assert_eq!(log.scans.len(), 1);
+        assert_eq!(log.scans[0].mount, mount);
+        assert_eq!(log.scans[0].ranges, scan.ranges);
+        assert_eq!(log.odom, vec![odom]);
+        assert_eq!(log.skipped.get("/chatter"), Some(&1));
+        assert_eq!(log.skipped.get("/scan2"), Some(&1));
+    }
+
+    #[test]
+    fn a_broken_message_names_topic_and_offsets() {
+        let conns = [("/scan", LASER_SCAN)];
+        let msgs = vec![(0, 1, vec![1, 2, 3])];
+        let bytes = writer::write_bag(&conns, &msgs, Compression::None, 2);
+        let bag = Bag::from_bytes("b.bag", bytes).unwrap();
+        let e = bag_to_log(&bag, &BagReadOptions::default()).unwrap_err();
+        let s = e.to_string();
+        assert!(s.starts_with("b.bag: chunk at byte 4117"), "{s}");
+        assert!(s.contains("/scan, sensor_msgs/LaserScan"), "{s}");
+    }
+}

@@ -1,0 +1,5 @@
+//! Recorded robot logs for mfnav: readers, the benchmark metric and maps.
+
+pub mod bag;
+pub mod bag_log;
+pub mod rosmsg;

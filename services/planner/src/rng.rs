@@ -1,0 +1,28 @@
+//! A tiny deterministic random number generator (SplitMix64, Steele, Lea &
+//! Flood 2014), so the random-walk escape is reproducible from a seed without
+//! depending on a particular `rand` version's algorithms.
+
+/// SplitMix64 generator state.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub(crate) struct SplitMix64(u64);
+
+impl SplitMix64 {
+    /// A generator from a seed.
+    pub(crate) fn new(seed: u64) -> Self {
+        Self(seed)
+    }
+
+    /// The next 64 random bits.
+    pub(crate) fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+
+    /// Uniform in `[0, 1)`.
+    pub(crate) fn next_f64(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
+    }
+}
