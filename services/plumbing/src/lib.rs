@@ -1,1 +1,29 @@
-//! Shared process plumbing.
+//! Shared process plumbing: one place where every mfnav process meets iceoryx2.
+//!
+//! - [`Stack::open`] creates the process's iceoryx2 node in a namespace and
+//!   first removes the stale resources of dead nodes (a stack restarted after
+//!   `kill -9` comes up cleanly).
+//! - [`Stack::publisher`] / [`Stack::subscriber`] open a typed
+//!   publish-subscribe service *together with* its paired event service of
+//!   the same name: [`Publisher::publish_with`] sends and then notifies, and a
+//!   [`Subscriber`] owns the listener that wakes its process.
+//! - [`WaitLoop`] waits on an iceoryx2 `WaitSet` (epoll on Linux) with an
+//!   optional deadline per input and optional timers, and calls back on new
+//!   samples and on missed deadlines. SIGINT/SIGTERM end the loop; the ports
+//!   are then dropped and the process exits 0 with its shared memory released.
+//! - [`bridge`] converts between wire messages and the pure `mfnav-geom` types
+//!   the algorithms use, losslessly.
+//!
+//! Nothing here sleeps or polls; the only busy loop is
+//! [`Subscriber::spin_receive`], meant for the latency benchmark's floor.
+
+pub mod bridge;
+mod error;
+mod ports;
+mod wait;
+
+pub use error::PlumbingError;
+pub use ports::{Drained, Publisher, Stack, Subscriber, list_services};
+pub use wait::{Control, LoopEvent, LoopExit, WaitLoop};
+
+pub use ipc_types;

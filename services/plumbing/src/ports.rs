@@ -1,0 +1,387 @@
+//! The node of a process and its typed ports.
+
+use crate::PlumbingError;
+use iceoryx2::node::Node;
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::prelude::*;
+use iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenOrCreateError;
+use ipc_types::{Message, Topic, service_name, validate_namespace};
+use std::cell::Cell;
+use std::time::{Duration, Instant};
+
+type PubSubPort<M> = iceoryx2::port::publisher::Publisher<ipc::Service, M, ()>;
+type SubPort<M> = iceoryx2::port::subscriber::Subscriber<ipc::Service, M, ()>;
+
+/// Nodes that may open one service at once (processes, viewers, recorders).
+const MAX_NODES_PER_SERVICE: usize = 32;
+
+/// One process's membership in a stack: its iceoryx2 node and namespace.
+pub struct Stack {
+    node: Node<ipc::Service>,
+    namespace: String,
+}
+
+impl Stack {
+    /// Joins the stack in `namespace` as node `node_name`.
+    ///
+    /// Before anything else, removes the stale resources of dead nodes (iceoryx2's
+    /// own dead-node cleanup), so that a stack restarted after a crash or
+    /// `kill -9` can create its services again.
+    pub fn open(namespace: &str, node_name: &str) -> Result<Self, PlumbingError> {
+        validate_namespace(namespace)?;
+        let name = NodeName::new(node_name).map_err(|e| PlumbingError::Node {
+            node: node_name.to_string(),
+            reason: format!("{e:?}"),
+        })?;
+        let node = NodeBuilder::new()
+            .name(&name)
+            .create::<ipc::Service>()
+            .map_err(|e| PlumbingError::Node {
+                node: node_name.to_string(),
+                reason: format!("{e:?}"),
+            })?;
+        let cleanup = node.try_cleanup_dead_nodes();
+        if cleanup.cleanups > 0 || cleanup.failed_cleanups > 0 {
+            tracing::info!(
+                removed = cleanup.cleanups,
+                failed = cleanup.failed_cleanups,
+                "cleaned the stale resources of dead iceoryx2 nodes"
+            );
+        }
+        Ok(Self {
+            node,
+            namespace: namespace.to_string(),
+        })
+    }
+
+    /// The namespace all service names are prefixed with.
+    pub fn namespace(&self) -> &str {
+        &self.namespace
+    }
+
+    /// The underlying iceoryx2 node, for ports outside the stack's topics
+    /// (the latency benchmark's own services).
+    pub fn node(&self) -> &Node<ipc::Service> {
+        &self.node
+    }
+
+    /// Opens (or creates) the publish-subscribe service of `M`'s topic and its
+    /// event service, and creates a publisher with a notifier.
+    pub fn publisher<M: Message>(&self) -> Result<Publisher<M>, PlumbingError> {
+        self.publisher_on::<M>(&service_name(&self.namespace, M::TOPIC), M::TOPIC)
+    }
+
+    /// Like [`Stack::publisher`] on an explicit service name (used by the
+    /// benchmark for its own payload types), with the QoS of `qos_of`.
+    pub fn publisher_on<M: Message>(
+        &self,
+        service: &str,
+        qos_of: Topic,
+    ) -> Result<Publisher<M>, PlumbingError> {
+        let (pubsub, event) = self.open_pair::<M>(service, qos_of)?;
+        let port = pubsub
+            .publisher_builder()
+            .create()
+            .map_err(|e| open_error(service, "publisher", e))?;
+        let notifier = event
+            .notifier_builder()
+            .create()
+            .map_err(|e| open_error(service, "notifier", e))?;
+        Ok(Publisher {
+            service: service.to_string(),
+            port,
+            notifier,
+            next_seq: Cell::new(0),
+        })
+    }
+
+    /// Opens (or creates) the publish-subscribe service of `M`'s topic and its
+    /// event service, and creates a subscriber with a listener.
+    pub fn subscriber<M: Message>(&self) -> Result<Subscriber<M>, PlumbingError> {
+        self.subscriber_on::<M>(&service_name(&self.namespace, M::TOPIC), M::TOPIC)
+    }
+
+    /// Like [`Stack::subscriber`] on an explicit service name.
+    pub fn subscriber_on<M: Message>(
+        &self,
+        service: &str,
+        qos_of: Topic,
+    ) -> Result<Subscriber<M>, PlumbingError> {
+        let (pubsub, event) = self.open_pair::<M>(service, qos_of)?;
+        let port = pubsub
+            .subscriber_builder()
+            .buffer_size(qos_of.qos().subscriber_buffer)
+            .create()
+            .map_err(|e| open_error(service, "subscriber", e))?;
+        let listener = event
+            .listener_builder()
+            .create()
+            .map_err(|e| open_error(service, "listener", e))?;
+        Ok(Subscriber {
+            service: service.to_string(),
+            port,
+            listener,
+            dropped: Cell::new(0),
+            received: Cell::new(0),
+            last_warning: Cell::new(None),
+        })
+    }
+
+    fn open_pair<M: Message>(
+        &self,
+        service: &str,
+        qos_of: Topic,
+    ) -> Result<
+        (
+            iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, M, ()>,
+            iceoryx2::service::port_factory::event::PortFactory<ipc::Service>,
+        ),
+        PlumbingError,
+    > {
+        let name = ServiceName::new(service).map_err(|e| open_error(service, "service name", e))?;
+        let qos = qos_of.qos();
+        let pubsub = self
+            .node
+            .service_builder(&name)
+            .publish_subscribe::<M>()
+            .enable_safe_overflow(true)
+            .subscriber_max_buffer_size(qos.subscriber_buffer)
+            .history_size(qos.history)
+            .max_publishers(qos.max_publishers)
+            .max_subscribers(qos.max_subscribers)
+            .max_nodes(MAX_NODES_PER_SERVICE)
+            .open_or_create()
+            .map_err(|e| match e {
+                PublishSubscribeOpenOrCreateError::PublishSubscribeOpenError(
+                    iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenError::IncompatibleTypes,
+                ) => PlumbingError::IncompatibleType {
+                    service: service.to_string(),
+                    expected: <M as Message>::type_name(),
+                    existing: existing_type_name(&name)
+                        .unwrap_or_else(|| "an unknown type".to_string()),
+                },
+                other => open_error(service, "publish-subscribe service", other),
+            })?;
+        let event = self
+            .node
+            .service_builder(&name)
+            .event()
+            .max_notifiers(qos.max_publishers + 2)
+            .max_listeners(qos.max_subscribers + 2)
+            .max_nodes(MAX_NODES_PER_SERVICE)
+            .open_or_create()
+            .map_err(|e| open_error(service, "event service", e))?;
+        Ok((pubsub, event))
+    }
+}
+
+fn open_error(service: &str, what: &'static str, e: impl std::fmt::Debug) -> PlumbingError {
+    PlumbingError::Open {
+        service: service.to_string(),
+        what,
+        reason: format!("{e:?}"),
+    }
+}
+
+/// The payload type name an existing publish-subscribe service was created with.
+fn existing_type_name(name: &ServiceName) -> Option<String> {
+    let details = <ipc::Service as iceoryx2::service::Service>::details(
+        name,
+        Config::global_config(),
+        MessagingPattern::PublishSubscribe,
+    )
+    .ok()??;
+    Some(
+        details
+            .static_details
+            .publish_subscribe()
+            .message_type_details()
+            .payload
+            .type_name()
+            .to_string(),
+    )
+}
+
+/// Names of all services that currently exist in `namespace` (both messaging
+/// patterns; a name appears once per pattern).
+pub fn list_services(namespace: &str) -> Result<Vec<String>, PlumbingError> {
+    let prefix = format!("{namespace}/");
+    let mut names = Vec::new();
+    <ipc::Service as iceoryx2::service::Service>::list(Config::global_config(), |s| {
+        let n = s.static_details.name().to_string();
+        if n.starts_with(&prefix) {
+            names.push(n);
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(|e| PlumbingError::Wait(format!("cannot list services: {e:?}")))?;
+    names.sort();
+    Ok(names)
+}
+
+/// A typed publisher with its paired notifier.
+pub struct Publisher<M: Message> {
+    service: String,
+    port: PubSubPort<M>,
+    notifier: Notifier<ipc::Service>,
+    next_seq: Cell<u64>,
+}
+
+impl<M: Message> Publisher<M> {
+    /// The service name.
+    pub fn service(&self) -> &str {
+        &self.service
+    }
+
+    /// Loans a zeroed sample in shared memory, lets `fill` write it in place
+    /// (large messages never touch the stack), stamps the header's sequence
+    /// number, sends it and notifies the listeners. Returns the sequence
+    /// number used.
+    pub fn publish_with(&self, fill: impl FnOnce(&mut M)) -> Result<u64, PlumbingError> {
+        let send_err = |e: &dyn std::fmt::Debug| PlumbingError::Send {
+            service: self.service.clone(),
+            reason: format!("{e:?}"),
+        };
+        let mut sample = self.port.loan_uninit().map_err(|e| send_err(&e))?;
+        // SAFETY: `Message` guarantees that all-zero bytes are a valid `M`.
+        let mut sample = unsafe {
+            core::ptr::write_bytes(sample.payload_mut().as_mut_ptr(), 0, 1);
+            sample.assume_init()
+        };
+        fill(sample.payload_mut());
+        let seq = self.next_seq.get();
+        sample.payload_mut().header_mut().seq = seq;
+        sample.send().map_err(|e| send_err(&e))?;
+        self.next_seq.set(seq + 1);
+        self.notifier.notify().map_err(|e| send_err(&e))?;
+        Ok(seq)
+    }
+
+    /// Publishes a copy of `msg` (its sequence number is replaced).
+    pub fn publish(&self, msg: &M) -> Result<u64, PlumbingError>
+    where
+        M: Copy,
+    {
+        self.publish_with(|m| *m = *msg)
+    }
+
+    /// Sequence number the next sample will get.
+    pub fn next_seq(&self) -> u64 {
+        self.next_seq.get()
+    }
+
+    /// Continues numbering at `seq` (a restarted process resumes its count).
+    pub fn set_next_seq(&self, seq: u64) {
+        self.next_seq.set(seq);
+    }
+}
+
+/// Counts of one [`Subscriber::drain`].
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Drained {
+    /// Valid samples handed to the callback.
+    pub delivered: usize,
+    /// Samples that failed `validate()` and were dropped.
+    pub dropped: usize,
+}
+
+/// A typed subscriber with the listener that wakes its process.
+pub struct Subscriber<M: Message> {
+    service: String,
+    port: SubPort<M>,
+    listener: Listener<ipc::Service>,
+    dropped: Cell<u64>,
+    received: Cell<u64>,
+    last_warning: Cell<Option<Instant>>,
+}
+
+impl<M: Message> Subscriber<M> {
+    /// The service name.
+    pub fn service(&self) -> &str {
+        &self.service
+    }
+
+    /// The listener the [`crate::WaitLoop`] waits on.
+    pub fn listener(&self) -> &Listener<ipc::Service> {
+        &self.listener
+    }
+
+    /// Hands every pending valid sample, oldest first, to `on_sample`.
+    /// Samples that fail `validate()` are dropped, counted, and logged at
+    /// most once per second.
+    pub fn drain(&self, mut on_sample: impl FnMut(&M)) -> Result<Drained, PlumbingError> {
+        let mut counts = Drained::default();
+        while let Some(sample) = self.port.receive().map_err(|e| PlumbingError::Receive {
+            service: self.service.clone(),
+            reason: format!("{e:?}"),
+        })? {
+            self.received.set(self.received.get() + 1);
+            match sample.payload().validate() {
+                Ok(()) => {
+                    counts.delivered += 1;
+                    on_sample(sample.payload());
+                }
+                Err(e) => {
+                    counts.dropped += 1;
+                    self.dropped.set(self.dropped.get() + 1);
+                    self.warn_rate_limited(&e);
+                }
+            }
+        }
+        Ok(counts)
+    }
+
+    /// Drains all pending samples and returns a copy of the newest valid one.
+    pub fn latest(&self) -> Result<Option<M>, PlumbingError>
+    where
+        M: Copy,
+    {
+        let mut last = None;
+        self.drain(|m| last = Some(*m))?;
+        Ok(last)
+    }
+
+    /// Busy-polls until a valid sample arrives and hands it to `on_sample`.
+    /// Only for the latency benchmark's floor: it burns a core.
+    pub fn spin_receive(&self, on_sample: impl FnOnce(&M)) -> Result<(), PlumbingError> {
+        let mut on_sample = Some(on_sample);
+        loop {
+            let got = self.drain(|m| {
+                if let Some(f) = on_sample.take() {
+                    f(m);
+                }
+            })?;
+            if got.delivered > 0 {
+                return Ok(());
+            }
+            std::hint::spin_loop();
+        }
+    }
+
+    /// Samples dropped as malformed since the port was created.
+    pub fn dropped(&self) -> u64 {
+        self.dropped.get()
+    }
+
+    /// Samples received (valid or not) since the port was created.
+    pub fn received(&self) -> u64 {
+        self.received.get()
+    }
+
+    fn warn_rate_limited(&self, e: &ipc_types::ValidationError) {
+        let now = Instant::now();
+        let due = self
+            .last_warning
+            .get()
+            .is_none_or(|t| now.duration_since(t) >= Duration::from_secs(1));
+        if due {
+            self.last_warning.set(Some(now));
+            tracing::warn!(
+                service = %self.service,
+                dropped_total = self.dropped.get(),
+                "dropped a malformed sample: {e}"
+            );
+        }
+    }
+}
