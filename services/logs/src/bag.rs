@@ -269,13 +269,6 @@ fn read_u32_at(buf: &[u8], pos: usize) -> Option<u32> {
     Some(u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
 }
 
-fn read_u64_at(buf: &[u8], pos: usize) -> Option<u64> {
-    let b = buf.get(pos..pos.checked_add(8)?)?;
-    let mut a = [0u8; 8];
-    a.copy_from_slice(b);
-    Some(u64::from_le_bytes(a))
-}
-
 impl Record<'_> {
     fn field(&self, name: &str) -> Option<&[u8]> {
         self.fields

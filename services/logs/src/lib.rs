@@ -3,3 +3,5 @@
 pub mod bag;
 pub mod bag_log;
 pub mod rosmsg;
+pub mod carmen;
+pub mod relations;
