@@ -149,6 +149,9 @@ pub struct PlannerParams {
     /// Lowest speed the slow-down zone reduces to before the stop distance
     /// (so the robot does reach it), m/s. Default 0.05.
     pub creep_speed: f64,
+    /// A total force weaker than this gives a zero command (no dithering at
+    /// an equilibrium of the field), m/s. Default 0.02.
+    pub min_force: f64,
     /// Heading gain: yaw rate per radian of angle between the force and the
     /// robot's x axis, 1/s. Default 1.5.
     pub heading_gain: f64,
@@ -212,6 +215,7 @@ impl Default for PlannerParams {
             slow_down_distance: 1.0,
             lateral_margin: 0.05,
             creep_speed: 0.05,
+            min_force: 0.02,
             heading_gain: 1.5,
             turn_in_place_angle: std::f64::consts::FRAC_PI_2,
             arrival_tolerance: 0.05,
@@ -293,6 +297,7 @@ impl PlannerParams {
             ("stop_distance", self.stop_distance),
             ("slow_down_distance", self.slow_down_distance),
             ("lateral_margin", self.lateral_margin),
+            ("min_force", self.min_force),
             ("creep_speed", self.creep_speed),
             ("arrival_tolerance", self.arrival_tolerance),
             ("virtual_obstacle_gain", self.virtual_obstacle_gain),

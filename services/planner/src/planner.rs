@@ -281,7 +281,11 @@ impl Planner {
             }),
             _ => input.validate(),
         };
-        if check.is_err() {
+        if let Err(e) = check {
+            if !matches!(e, InputError::TimeWentBackwards { .. }) {
+                // The zero command below is issued now: ramp from here.
+                self.prev_now_ns = Some(input.now_ns);
+            }
             if self.state != NavState::Stopped(StopReason::InvalidInput) {
                 self.counters.invalid_inputs += 1;
             }
@@ -452,29 +456,25 @@ impl Planner {
             }
         };
 
-        // Force -> (v, omega).
-        let (mut v, omega) = self.force_to_twist(force, escaping);
-        // Slow down and stop for obstacles in the driving direction.
-        let mut blocked = false;
-        if v != 0.0 {
-            let c =
-                clearance_in_direction(&p.footprint, p.lateral_margin, input.obstacles, v > 0.0);
-            if c <= p.stop_distance {
-                v = 0.0;
-                blocked = true;
-            } else {
-                let room = c - p.stop_distance;
-                let zone = (p.slow_down_distance - p.stop_distance).max(1e-9);
-                let linear = p.max_linear_speed * (room / zone);
-                let braking = (2.0 * p.max_linear_accel * room).sqrt();
-                let limit = linear.min(braking).max(p.creep_speed);
-                v = v.clamp(-limit, limit);
+        // Force -> (v, omega), then the acceleration ramp.
+        let (v, omega) = self.force_to_twist(force, escaping);
+        let target = Twist::new(
+            self.limit_for_obstacles(v, input.obstacles).unwrap_or(0.0),
+            omega,
+        );
+        let mut cmd = self.ramp(target, base_cmd, dt);
+        // Slow down and stop for obstacles in the direction the base will
+        // actually move (the ramp may still carry it forward while the field
+        // already points back). The stop is an emergency stop: no ramp.
+        let mut blocked = v != 0.0 && self.limit_for_obstacles(v, input.obstacles).is_none();
+        if cmd.linear != 0.0 {
+            match self.limit_for_obstacles(cmd.linear, input.obstacles) {
+                Some(limited) => cmd.linear = limited,
+                None => {
+                    cmd.linear = 0.0;
+                    blocked = true;
+                }
             }
-        }
-        let mut cmd = self.ramp(Twist::new(v, omega), base_cmd, dt);
-        if blocked {
-            // Emergency stop in the driving direction: no ramp.
-            cmd.linear = 0.0;
         }
         let state = if escaping {
             NavState::Escaping
@@ -489,11 +489,31 @@ impl Planner {
         self.emit(cmd, state, Some(dist), clearance, force)
     }
 
+    /// `v` limited by the free distance in its direction (slow-down zone and
+    /// braking distance); `None` when an obstacle is inside the stop
+    /// distance. Zero is returned unchanged.
+    fn limit_for_obstacles(&self, v: f64, obstacles: &[Point2]) -> Option<f64> {
+        if v == 0.0 {
+            return Some(0.0);
+        }
+        let p = &self.params;
+        let c = clearance_in_direction(&p.footprint, p.lateral_margin, obstacles, v > 0.0);
+        if c <= p.stop_distance {
+            return None;
+        }
+        let room = c - p.stop_distance;
+        let zone = (p.slow_down_distance - p.stop_distance).max(1e-9);
+        let linear = p.max_linear_speed * (room / zone);
+        let braking = (2.0 * p.max_linear_accel * room).sqrt();
+        let limit = linear.min(braking).max(p.creep_speed);
+        Some(v.clamp(-limit, limit))
+    }
+
     /// Desired (v, omega) for a force in `base_link`, within the limits.
     fn force_to_twist(&self, force: Point2, allow_reverse: bool) -> (f64, f64) {
         let p = &self.params;
         let mag = force.norm();
-        if !(mag > 1e-9) || !mag.is_finite() {
+        if !mag.is_finite() || mag <= p.min_force.max(1e-9) {
             return (0.0, 0.0);
         }
         let alpha = force.y.atan2(force.x);
