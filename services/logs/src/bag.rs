@@ -528,10 +528,7 @@ impl Bag {
                 }
             }
             if (pos as u64) < index_pos && rec.end as u64 > index_pos {
-                return Err(err(
-                    pos,
-                    format!("record runs over index_pos {index_pos}"),
-                ));
+                return Err(err(pos, format!("record runs over index_pos {index_pos}")));
             }
             pos = rec.end;
         }
@@ -711,7 +708,8 @@ impl Messages<'_> {
                         Err((o, w)) => return Some(Err(fail(o, w))),
                     };
                     match self.bag.connections.get(&conn.id) {
-                        Some(known) if known.topic == conn.topic && known.msg_type == conn.msg_type => {}
+                        Some(known)
+                            if known.topic == conn.topic && known.msg_type == conn.msg_type => {}
                         _ => {
                             return Some(Err(fail(
                                 at,
@@ -1004,7 +1002,10 @@ mod tests {
     #[test]
     fn not_a_bag_is_named() {
         let e = Bag::from_bytes("x.bag", b"hello world".to_vec()).unwrap_err();
-        assert!(e.to_string().contains("x.bag: byte 0: not a ROS bag"), "{e}");
+        assert!(
+            e.to_string().contains("x.bag: byte 0: not a ROS bag"),
+            "{e}"
+        );
         let e = Bag::from_bytes("x.bag", b"#ROSBAG V1.2\n".to_vec()).unwrap_err();
         assert!(e.to_string().contains("unsupported"), "{e}");
     }

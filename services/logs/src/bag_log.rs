@@ -162,7 +162,10 @@ mod tests {
         assert_eq!(log.scans[0].ranges, scan.ranges);
         assert_eq!(log.odom.len(), 1);
         let o = log.odom[0];
-        assert_eq!((o.seq, o.stamp_ns, o.linear, o.angular), (4, 2_100_000_000, 0.5, 0.1));
+        assert_eq!(
+            (o.seq, o.stamp_ns, o.linear, o.angular),
+            (4, 2_100_000_000, 0.5, 0.1)
+        );
         assert!((o.pose.yaw - 0.3).abs() < 1e-12 && o.pose.x == 1.0 && o.pose.y == 2.0);
         assert_eq!(log.odom_frames, Some(("odom".into(), "base_link".into())));
         assert_eq!(log.skipped.get("/chatter"), Some(&1));

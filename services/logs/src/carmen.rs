@@ -410,8 +410,12 @@ impl LineParser<'_> {
     }
     fn stamp(&self, i: usize) -> Result<u64, CarmenError> {
         let s = self.get(i, "ipc_timestamp")?;
-        parse_seconds_ns(s)
-            .ok_or_else(|| self.err(i, format!("`ipc_timestamp` is not a time in seconds: `{s}`")))
+        parse_seconds_ns(s).ok_or_else(|| {
+            self.err(
+                i,
+                format!("`ipc_timestamp` is not a time in seconds: `{s}`"),
+            )
+        })
     }
     fn ranges(&self, start: usize, n: usize, name: &str) -> Result<Vec<f32>, CarmenError> {
         (start..start + n).map(|i| self.f32(i, name)).collect()
@@ -421,10 +425,7 @@ impl LineParser<'_> {
         if self.fields.len() > expected {
             return Err(self.err(
                 expected,
-                format!(
-                    "{} fields, the format has {expected}",
-                    self.fields.len()
-                ),
+                format!("{} fields, the format has {expected}", self.fields.len()),
             ));
         }
         self.get(expected - 1, "logger_timestamp").map(|_| ())
@@ -585,7 +586,10 @@ mod tests {
         assert_eq!(r.scan.ranges.len(), 4);
         assert_eq!(r.scan.range_max, 50.0);
         assert_eq!(r.scan.stamp_ns, 7_500_000_000);
-        assert!((r.scan.mount.x - 1.0).abs() < 1e-12, "laser 1 m ahead of the robot");
+        assert!(
+            (r.scan.mount.x - 1.0).abs() < 1e-12,
+            "laser 1 m ahead of the robot"
+        );
         assert!((r.robot_pose().x - 0.0).abs() < 1e-12);
     }
 
@@ -597,13 +601,23 @@ mod tests {
             "t.log: line 1, field 5 of ODOM: missing `tv`: the line ends after 4 fields"
         );
         let e = read("# x\nFLASER 3 1.0 zz 3\n").unwrap_err().to_string();
-        assert!(e.starts_with("t.log: line 2, field 4 of FLASER: `range reading` is not a number: `zz`"), "{e}");
+        assert!(
+            e.starts_with(
+                "t.log: line 2, field 4 of FLASER: `range reading` is not a number: `zz`"
+            ),
+            "{e}"
+        );
         let e = read("FLASER 999999999999 1\n").unwrap_err().to_string();
         assert!(e.contains("field 2 of FLASER: `num_readings`"), "{e}");
         let e = read("ODOM 1 2 3 0 0 0 -5 h 1\n").unwrap_err().to_string();
         assert!(e.contains("field 8 of ODOM: `ipc_timestamp`"), "{e}");
-        let e = read("ODOM 1 2 3 0 0 0 5 h 1 extra\n").unwrap_err().to_string();
-        assert!(e.contains("field 11 of ODOM: 11 fields, the format has 10"), "{e}");
+        let e = read("ODOM 1 2 3 0 0 0 5 h 1 extra\n")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("field 11 of ODOM: 11 fields, the format has 10"),
+            "{e}"
+        );
         let e = read("ODOM 1 2 nan 0 0 0 5 h 1\n").unwrap_err().to_string();
         assert!(e.contains("field 4"), "{e}");
         let e = read_carmen_from(&b"ODOM \xff\n"[..], "t.log", CarmenParams::default())
@@ -614,10 +628,16 @@ mod tests {
 
     #[test]
     fn seconds_parse_exactly() {
-        assert_eq!(parse_seconds_ns("976052905.167303"), Some(976_052_905_167_303_000));
+        assert_eq!(
+            parse_seconds_ns("976052905.167303"),
+            Some(976_052_905_167_303_000)
+        );
         assert_eq!(parse_seconds_ns("0.000246"), Some(246_000));
         assert_eq!(parse_seconds_ns("12"), Some(12_000_000_000));
-        assert_eq!(parse_seconds_ns("1.13486e+09"), Some(1_134_860_000_000_000_000));
+        assert_eq!(
+            parse_seconds_ns("1.13486e+09"),
+            Some(1_134_860_000_000_000_000)
+        );
         assert_eq!(parse_seconds_ns("-1"), None);
         assert_eq!(parse_seconds_ns("x"), None);
         assert_eq!(parse_seconds_ns("inf"), None);

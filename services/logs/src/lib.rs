@@ -2,6 +2,7 @@
 
 pub mod bag;
 pub mod bag_log;
-pub mod rosmsg;
 pub mod carmen;
+pub mod mapping;
 pub mod relations;
+pub mod rosmsg;

@@ -66,7 +66,10 @@ pub fn load_relations(path: impl AsRef<Path>) -> Result<Vec<Relation>, Relations
 
 /// Parses the text of a relations file; `name` names it in errors. Blank
 /// lines and lines starting with `#` are ignored.
-pub fn parse_relations(text: &str, name: impl AsRef<Path>) -> Result<Vec<Relation>, RelationsError> {
+pub fn parse_relations(
+    text: &str,
+    name: impl AsRef<Path>,
+) -> Result<Vec<Relation>, RelationsError> {
     let mut out = Vec::new();
     for (i, line) in text.lines().enumerate() {
         let t = line.trim();
@@ -231,7 +234,9 @@ pub fn evaluate_relations(
         stats.rot_mean = mean(&|e| e.rotation);
         stats.trans_sq_mean = mean(&|e| e.translation * e.translation);
         stats.rot_sq_mean = mean(&|e| e.rotation * e.rotation);
-        stats.trans_std = (stats.trans_sq_mean - stats.trans_mean.powi(2)).max(0.0).sqrt();
+        stats.trans_std = (stats.trans_sq_mean - stats.trans_mean.powi(2))
+            .max(0.0)
+            .sqrt();
         stats.rot_std = (stats.rot_sq_mean - stats.rot_mean.powi(2)).max(0.0).sqrt();
     }
     stats
@@ -286,7 +291,10 @@ mod tests {
             .map(|&(s, p)| (s, Pose2::new(1.1 * p.x, 1.1 * p.y, p.yaw)))
             .collect();
         let s = evaluate_relations(&scaled, &rel, &RelationParams::default());
-        let expected: Vec<f64> = rel.iter().map(|r| 0.1 * r.delta.x.hypot(r.delta.y)).collect();
+        let expected: Vec<f64> = rel
+            .iter()
+            .map(|r| 0.1 * r.delta.x.hypot(r.delta.y))
+            .collect();
         for (e, x) in s.errors.iter().zip(&expected) {
             assert!((e.translation - x).abs() < 1e-9);
             assert!(e.rotation < 1e-12);
@@ -313,7 +321,11 @@ mod tests {
             .map(|(k, &(s, p))| (s, Pose2::new(p.x, p.y, p.yaw + 0.01 * k as f64)))
             .collect();
         let s = evaluate_relations(&drift, &rel, &RelationParams::default());
-        let mean = pairs().iter().map(|(i, j)| 0.01 * (j - i) as f64).sum::<f64>() / 190.0;
+        let mean = pairs()
+            .iter()
+            .map(|(i, j)| 0.01 * (j - i) as f64)
+            .sum::<f64>()
+            / 190.0;
         assert!((s.rot_mean - mean).abs() < 1e-9);
     }
 
@@ -338,7 +350,10 @@ mod tests {
         assert_eq!((s.used, s.skipped), (1, 1));
         assert!(s.trans_mean < 1e-12);
         // Yaw interpolation takes the short way across +-pi.
-        let wrap = [(0, Pose2::new(0.0, 0.0, 3.0)), (10, Pose2::new(0.0, 0.0, -3.0))];
+        let wrap = [
+            (0, Pose2::new(0.0, 0.0, 3.0)),
+            (10, Pose2::new(0.0, 0.0, -3.0)),
+        ];
         let p = pose_at(&wrap, 5, &RelationParams::default()).unwrap();
         assert!((p.yaw.abs() - std::f64::consts::PI).abs() < 1e-9);
         // Nearest within tolerance when the gap is too long to interpolate.
@@ -347,7 +362,17 @@ mod tests {
             nearest_tolerance_ns: 150_000_000,
         };
         assert_eq!(pose_at(&t, 300_000_000, &params), Some(t[1].1));
-        assert_eq!(pose_at(&t, 100_000_000, &RelationParams { nearest_tolerance_ns: 50, ..params }), None);
+        assert_eq!(
+            pose_at(
+                &t,
+                100_000_000,
+                &RelationParams {
+                    nearest_tolerance_ns: 50,
+                    ..params
+                }
+            ),
+            None
+        );
     }
 
     #[test]
@@ -360,8 +385,15 @@ mod tests {
         assert_eq!(r[0].stamp1_ns, 976_052_905_167_303_000);
         assert_eq!(r[0].delta, Pose2::new(-0.05699, -0.12843, -1.68221));
         let e = parse_relations("1 2 3 4 5 6 7 8\n1 2 3 x 5 6 7 8\n", "a.rel").unwrap_err();
-        assert_eq!(e.to_string(), "a.rel: line 2, field 4: `x` is not a finite number");
+        assert_eq!(
+            e.to_string(),
+            "a.rel: line 2, field 4: `x` is not a finite number"
+        );
         let e = parse_relations("1 2 3\n", "a.rel").unwrap_err();
-        assert!(e.to_string().starts_with("a.rel: line 1, field 4: 3 fields"), "{e}");
+        assert!(
+            e.to_string()
+                .starts_with("a.rel: line 1, field 4: 3 fields"),
+            "{e}"
+        );
     }
 }

@@ -403,7 +403,10 @@ mod tests {
         let t = decode_tf_message(&encode::tf("base_link", "laser", Pose2::new(0.1, 0.0, 0.2)))
             .unwrap();
         assert_eq!(t.len(), 1);
-        assert_eq!((t[0].parent.as_str(), t[0].child.as_str()), ("base_link", "laser"));
+        assert_eq!(
+            (t[0].parent.as_str(), t[0].child.as_str()),
+            ("base_link", "laser")
+        );
         assert!((t[0].pose.yaw - 0.2).abs() < 1e-12);
     }
 }
