@@ -109,7 +109,10 @@ pub struct PlannerParams {
     /// Maximum forward speed, m/s. Default 1.1 (the paper's wheelchair).
     pub max_linear_speed: f64,
     /// Maximum backward speed (a positive number), m/s; used only while
-    /// escaping. Default 0.3.
+    /// escaping, when the escape force points behind the robot. Default 0.0
+    /// (no reversing): a 270 degree LIDAR such as the UTM-30LX is blind
+    /// behind the robot, so the stop rule cannot see what a reversing robot
+    /// would hit. Enable it only with rear coverage.
     pub max_reverse_speed: f64,
     /// Linear acceleration (and deceleration) limit, m/s^2. Default 0.8.
     pub max_linear_accel: f64,
@@ -152,6 +155,13 @@ pub struct PlannerParams {
     /// A total force weaker than this gives a zero command (no dithering at
     /// an equilibrium of the field), m/s. Default 0.02.
     pub min_force: f64,
+    /// A rotation is refused (yaw rate zeroed) when turning on by
+    /// `rotation_check_angle` would bring an obstacle point closer than this
+    /// to the footprint, m (the corners of a long footprint sweep out when it
+    /// turns in place). Default 0.05.
+    pub rotation_stop_distance: f64,
+    /// Angle of the look-ahead rotation used by that check, rad. Default 0.1.
+    pub rotation_check_angle: f64,
     /// Heading gain: yaw rate per radian of angle between the force and the
     /// robot's x axis, 1/s. Default 1.5.
     pub heading_gain: f64,
@@ -201,7 +211,7 @@ impl Default for PlannerParams {
         Self {
             footprint: Footprint::default(),
             max_linear_speed: 1.1,
-            max_reverse_speed: 0.3,
+            max_reverse_speed: 0.0,
             max_linear_accel: 0.8,
             max_angular_accel: 2.0,
             max_yaw_rate: 1.0,
@@ -216,6 +226,8 @@ impl Default for PlannerParams {
             lateral_margin: 0.05,
             creep_speed: 0.05,
             min_force: 0.02,
+            rotation_stop_distance: 0.05,
+            rotation_check_angle: 0.1,
             heading_gain: 1.5,
             turn_in_place_angle: std::f64::consts::FRAC_PI_2,
             arrival_tolerance: 0.05,
@@ -275,6 +287,7 @@ impl PlannerParams {
             ("influence_distance", self.influence_distance),
             ("min_obstacle_distance", self.min_obstacle_distance),
             ("heading_gain", self.heading_gain),
+            ("rotation_check_angle", self.rotation_check_angle),
             ("turn_in_place_angle", self.turn_in_place_angle),
             ("progress_distance", self.progress_distance),
             ("progress_window_s", self.progress_window_s),
@@ -298,6 +311,7 @@ impl PlannerParams {
             ("slow_down_distance", self.slow_down_distance),
             ("lateral_margin", self.lateral_margin),
             ("min_force", self.min_force),
+            ("rotation_stop_distance", self.rotation_stop_distance),
             ("creep_speed", self.creep_speed),
             ("arrival_tolerance", self.arrival_tolerance),
             ("virtual_obstacle_gain", self.virtual_obstacle_gain),

@@ -188,6 +188,7 @@ struct WaypointState {
     index: usize,
     window_start_ns: u64,
     window_start_dist: f64,
+    window_goal: Point2,
     escapes: u32,
     escape_time_s: f64,
     escape: Option<Escape>,
@@ -196,11 +197,12 @@ struct WaypointState {
 }
 
 impl WaypointState {
-    fn new(index: usize, now_ns: u64, dist: f64) -> Self {
+    fn new(index: usize, now_ns: u64, dist: f64, goal: Point2) -> Self {
         Self {
             index,
             window_start_ns: now_ns,
             window_start_dist: dist,
+            window_goal: goal,
             escapes: 0,
             escape_time_s: 0.0,
             escape: None,
@@ -314,7 +316,12 @@ impl Planner {
         };
         let wp = match &mut self.waypoint {
             Some(w) if w.index == goal.index => w,
-            slot => slot.insert(WaypointState::new(goal.index, input.now_ns, dist)),
+            slot => slot.insert(WaypointState::new(
+                goal.index,
+                input.now_ns,
+                dist,
+                goal.position,
+            )),
         };
         if let Some(reason) = stale {
             // Time spent blind is not a lack of progress.
@@ -372,7 +379,12 @@ impl Planner {
         let rep = repulsion(p, input.obstacles);
         let att = attraction(p, goal_b);
 
-        // Local-minimum detection.
+        // Local-minimum detection. A corrected waypoint that moved by more
+        // than the progress distance restarts the window.
+        if wp.window_goal.distance(goal.position) > p.progress_distance {
+            wp.window_goal = goal.position;
+            wp.reset_window(input.now_ns, dist);
+        }
         if wp.escape.is_none() {
             if wp.window_start_dist - dist >= p.progress_distance {
                 wp.reset_window(input.now_ns, dist);
@@ -442,9 +454,15 @@ impl Planner {
         let escaping = wp.escape.is_some();
         let force = match wp.escape.map(|e| e.mode) {
             None | Some(EscapeMode::VirtualObstacle) => att + rep + virt,
-            Some(EscapeMode::WallFollow { side }) => match rep.normalized() {
-                Some(n) => n.perp().scale(side * p.escape_speed) + rep + virt,
-                None => att + virt,
+            Some(EscapeMode::WallFollow { side }) => match (rep.normalized(), clearance) {
+                (Some(n), Some(gap)) => {
+                    // Along the boundary, regulating the gap to halfway
+                    // between the stop and the influence distance.
+                    let keep = 0.5 * (p.stop_distance + p.influence_distance);
+                    let push = ((keep - gap) / keep * 2.0).clamp(-1.0, 1.0);
+                    (n.perp().scale(side) + n.scale(push)).scale(p.escape_speed) + virt
+                }
+                _ => att + virt,
             },
             Some(EscapeMode::RandomWalk { direction }) => {
                 let (s, c) = input.pose.yaw.sin_cos();
@@ -476,6 +494,12 @@ impl Planner {
                 }
             }
         }
+        // Turning in place sweeps the footprint's corners outwards.
+        if cmd.angular != 0.0 && self.rotation_blocked(cmd.angular, input.obstacles) {
+            cmd.angular = 0.0;
+            // Held still only if it cannot drive either.
+            blocked |= cmd.linear == 0.0;
+        }
         let state = if escaping {
             NavState::Escaping
         } else if blocked {
@@ -487,6 +511,21 @@ impl Planner {
             self.counters.obstacle_stops += 1;
         }
         self.emit(cmd, state, Some(dist), clearance, force)
+    }
+
+    /// True when turning on in the direction of `omega` would bring an
+    /// obstacle point within `rotation_stop_distance` of the footprint and
+    /// closer than it is now.
+    fn rotation_blocked(&self, omega: f64, obstacles: &[Point2]) -> bool {
+        let p = &self.params;
+        let fp = &p.footprint;
+        // Rotating the robot by +a is rotating the points by -a.
+        let (s, c) = (-omega.signum() * p.rotation_check_angle).sin_cos();
+        obstacles.iter().any(|&q| {
+            let turned = Point2::new(c * q.x - s * q.y, s * q.x + c * q.y);
+            let after = fp.distance_to(turned);
+            after < p.rotation_stop_distance && after < fp.distance_to(q)
+        })
     }
 
     /// `v` limited by the free distance in its direction (slow-down zone and
