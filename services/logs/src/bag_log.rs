@@ -22,7 +22,11 @@ pub struct BagReadOptions {
     pub odom_topic: Option<String>,
 }
 
-/// The scans and odometry of a bag, in file order.
+/// The scans and odometry of a bag, each in the order `rosbag play` and
+/// `rosbag.Bag.read_messages` deliver them: by the time the recorder received
+/// them (the message record's `time`; a stable sort, so equal times keep
+/// their file order). The file order can differ: the Intel bag's chunks step
+/// back by up to 0.9 s 631 times.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct BagLog {
     /// Laser scans; `stamp_ns` and `seq` from the message header; `mount`
@@ -51,6 +55,8 @@ pub fn read_bag(path: impl AsRef<Path>, options: &BagReadOptions) -> Result<BagL
 /// Converts the scans and odometry of an opened bag.
 pub fn bag_to_log(bag: &Bag, options: &BagReadOptions) -> Result<BagLog, BagError> {
     let mut log = BagLog::default();
+    let mut scans: Vec<(u64, Scan)> = Vec::new();
+    let mut odom: Vec<(u64, OdomSample)> = Vec::new();
     for m in bag.messages() {
         let m = m?;
         log.messages += 1;
@@ -70,13 +76,13 @@ pub fn bag_to_log(bag: &Bag, options: &BagReadOptions) -> Result<BagLog, BagErro
             LASER_SCAN if wanted(&options.scan_topic) => {
                 let s = decode_laser_scan(&m.data).map_err(|e| bad(&m, e))?;
                 log.scan_frame.get_or_insert(s.header.frame_id);
-                log.scans.push(s.scan);
+                scans.push((m.time_ns, s.scan));
             }
             ODOMETRY if wanted(&options.odom_topic) => {
                 let o = decode_odometry(&m.data).map_err(|e| bad(&m, e))?;
                 log.odom_frames
                     .get_or_insert((o.header.frame_id, o.child_frame_id));
-                log.odom.push(o.sample);
+                odom.push((m.time_ns, o.sample));
             }
             TF_MESSAGE if conn.topic == "/tf_static" => {
                 let t = decode_tf_message(&m.data).map_err(|e| bad(&m, e))?;
@@ -85,6 +91,10 @@ pub fn bag_to_log(bag: &Bag, options: &BagReadOptions) -> Result<BagLog, BagErro
             _ => *log.skipped.entry(conn.topic.clone()).or_insert(0) += 1,
         }
     }
+    scans.sort_by_key(|(t, _)| *t);
+    odom.sort_by_key(|(t, _)| *t);
+    log.scans = scans.into_iter().map(|(_, s)| s).collect();
+    log.odom = odom.into_iter().map(|(_, o)| o).collect();
     if let Some(mount) = log.laser_mount() {
         for s in &mut log.scans {
             s.mount = mount;

@@ -63,18 +63,11 @@ fn intel_bag_has_the_documented_counts() {
     let s = &log.scans;
     let span = (s[s.len() - 1].stamp_ns - s[0].stamp_ns) as f64 * 1e-9;
     assert!((span - 2691.0).abs() < 5.0, "{span}");
-    // The Intel headers step back in time now and then (by under a second,
-    // an artefact of the original log); the reader keeps the file order.
+    // The Intel chunks step back in time now and then (by under a second);
+    // the reader delivers messages by record time, which here is the header stamp.
     let o = &log.odom;
-    let back = o
-        .windows(2)
-        .filter(|w| w[1].stamp_ns < w[0].stamp_ns)
-        .count();
-    assert_eq!(back, 602);
-    assert!(
-        o.windows(2)
-            .all(|w| w[0].stamp_ns < w[1].stamp_ns + 1_000_000_000)
-    );
+    assert!(o.windows(2).all(|w| w[0].stamp_ns <= w[1].stamp_ns));
+    assert!(s.windows(2).all(|w| w[0].stamp_ns <= w[1].stamp_ns));
     assert!(
         o.iter()
             .all(|o| o.pose.is_finite() && o.pose.yaw.abs() <= std::f64::consts::PI)
