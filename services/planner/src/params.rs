@@ -168,6 +168,9 @@ pub struct PlannerParams {
     /// When the force points more than this far from the robot's heading,
     /// the robot turns in place, rad. Default pi/2.
     pub turn_in_place_angle: f64,
+    /// While turning in place, a force within this angle of straight behind
+    /// keeps the current turning direction (hysteresis), rad. Default 0.5.
+    pub turn_hysteresis: f64,
     /// Distance to the goal at which the robot holds still (the estimator
     /// should have switched the waypoint long before), m. Default 0.05.
     pub arrival_tolerance: f64,
@@ -230,6 +233,7 @@ impl Default for PlannerParams {
             rotation_check_angle: 0.1,
             heading_gain: 1.5,
             turn_in_place_angle: std::f64::consts::FRAC_PI_2,
+            turn_hysteresis: 0.5,
             arrival_tolerance: 0.05,
             progress_distance: 0.2,
             progress_window_s: 5.0,
@@ -314,6 +318,7 @@ impl PlannerParams {
             ("rotation_stop_distance", self.rotation_stop_distance),
             ("creep_speed", self.creep_speed),
             ("arrival_tolerance", self.arrival_tolerance),
+            ("turn_hysteresis", self.turn_hysteresis),
             ("virtual_obstacle_gain", self.virtual_obstacle_gain),
             (
                 "max_escape_time_per_waypoint_s",

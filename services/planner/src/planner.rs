@@ -231,6 +231,8 @@ pub struct Planner {
     rng: SplitMix64,
     prev_now_ns: Option<u64>,
     prev_cmd: Twist,
+    /// Direction of the turn in place in progress (+1, -1, or 0 for none).
+    turn_sign: f64,
     state: NavState,
     counters: PlanCounters,
     waypoint: Option<WaypointState>,
@@ -245,6 +247,7 @@ impl Planner {
             params,
             prev_now_ns: None,
             prev_cmd: Twist::ZERO,
+            turn_sign: 0.0,
             state: NavState::Idle,
             counters: PlanCounters::default(),
             waypoint: None,
@@ -497,6 +500,8 @@ impl Planner {
         // Turning in place sweeps the footprint's corners outwards.
         if cmd.angular != 0.0 && self.rotation_blocked(cmd.angular, input.obstacles) {
             cmd.angular = 0.0;
+            // Try the other way round next time.
+            self.turn_sign = -self.turn_sign;
             // Held still only if it cannot drive either.
             blocked |= cmd.linear == 0.0;
         }
@@ -549,22 +554,32 @@ impl Planner {
     }
 
     /// Desired (v, omega) for a force in `base_link`, within the limits.
-    fn force_to_twist(&self, force: Point2, allow_reverse: bool) -> (f64, f64) {
+    fn force_to_twist(&mut self, force: Point2, allow_reverse: bool) -> (f64, f64) {
+        use std::f64::consts::PI;
         let p = &self.params;
         let mag = force.norm();
         if !mag.is_finite() || mag <= p.min_force.max(1e-9) {
+            self.turn_sign = 0.0;
             return (0.0, 0.0);
         }
         let alpha = force.y.atan2(force.x);
-        let (v, heading_error) = if alpha.abs() <= p.turn_in_place_angle {
-            (mag * alpha.cos().max(0.0), alpha)
+        let (v, heading_error, turn_sign) = if alpha.abs() <= p.turn_in_place_angle {
+            (mag * alpha.cos().max(0.0), alpha, 0.0)
         } else if allow_reverse && p.max_reverse_speed > 0.0 {
             // Back away with the rear towards the force.
-            let rear_error = normalize_angle(alpha - std::f64::consts::PI);
-            (-(mag * rear_error.cos().max(0.0)), rear_error)
+            let rear_error = normalize_angle(alpha - PI);
+            (-(mag * rear_error.cos().max(0.0)), rear_error, 0.0)
         } else {
-            (0.0, alpha)
+            // Turn in place. A force nearly behind flips the sign of `alpha`
+            // from one cycle to the next: keep the turning direction.
+            let error = if self.turn_sign != 0.0 && alpha.abs() > PI - p.turn_hysteresis {
+                self.turn_sign * alpha.abs()
+            } else {
+                alpha
+            };
+            (0.0, error, error.signum())
         };
+        self.turn_sign = turn_sign;
         let v = v.clamp(-p.max_reverse_speed, p.max_linear_speed);
         let omega = (p.heading_gain * heading_error).clamp(-p.max_yaw_rate, p.max_yaw_rate);
         (v, omega)

@@ -124,9 +124,25 @@ fn stops_at_the_stop_distance_before_a_wall_with_the_goal_behind_it() {
         gap >= stop - 0.01 && gap <= stop + 0.02,
         "stopped {gap} m from the wall (stop distance {stop})"
     );
+    // It slows down inside the slow-down zone, so the stop is reachable
+    // with the deceleration limit.
+    let slow = PlannerParams::default().slow_down_distance;
+    let vmax = PlannerParams::default().max_linear_speed;
+    let mut slowed = 0;
     for s in &trace {
-        assert!(world.clearance(&fp, s.pose) >= stop - 0.01);
+        let gap = world.clearance(&fp, s.pose);
+        assert!(gap >= stop - 0.01);
+        if gap < slow {
+            let zone_limit = (vmax * (gap - stop) / (slow - stop)).max(0.05);
+            assert!(
+                s.out.cmd.linear <= zone_limit + 0.02,
+                "{gap} m: {:?}",
+                s.out.cmd
+            );
+            slowed += 1;
+        }
     }
+    assert!(slowed > 20);
 }
 
 #[test]
