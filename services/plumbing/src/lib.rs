@@ -20,6 +20,7 @@
 pub mod bridge;
 mod error;
 mod ports;
+pub mod testing;
 mod wait;
 
 pub use error::PlumbingError;

@@ -12,6 +12,9 @@ use std::time::{Duration, Instant};
 
 type PubSubPort<M> = iceoryx2::port::publisher::Publisher<ipc::Service, M, ()>;
 type SubPort<M> = iceoryx2::port::subscriber::Subscriber<ipc::Service, M, ()>;
+type PubSubService<M> =
+    iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, M, ()>;
+type EventService = iceoryx2::service::port_factory::event::PortFactory<ipc::Service>;
 
 /// Nodes that may open one service at once (processes, viewers, recorders).
 const MAX_NODES_PER_SERVICE: usize = 32;
@@ -132,13 +135,7 @@ impl Stack {
         &self,
         service: &str,
         qos_of: Topic,
-    ) -> Result<
-        (
-            iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, M, ()>,
-            iceoryx2::service::port_factory::event::PortFactory<ipc::Service>,
-        ),
-        PlumbingError,
-    > {
+    ) -> Result<(PubSubService<M>, EventService), PlumbingError> {
         let name = ServiceName::new(service).map_err(|e| open_error(service, "service name", e))?;
         let qos = qos_of.qos();
         let pubsub = self

@@ -1,0 +1,100 @@
+//! Receives what `mfnav-loopback-talker` publishes and checks it: every
+//! sample's content against the known pattern, and that sequence numbers and
+//! stamps only increase. Prints `ready` once subscribed, one line per sample,
+//! and a summary line on SIGINT/SIGTERM; exits 0 when all it saw was right.
+
+use anyhow::Context;
+use clap::Parser;
+use ipc_types::{LaserScan, Message, Odometry};
+use mfnav_plumbing::{Control, LoopEvent, Stack, WaitLoop};
+use std::io::Write;
+
+#[derive(Parser)]
+struct Args {
+    /// Namespace of the services.
+    #[arg(long, default_value = ipc_types::DEFAULT_NAMESPACE)]
+    namespace: String,
+}
+
+fn main() -> anyhow::Result<()> {
+    let args = Args::parse();
+    let stack = Stack::open(&args.namespace, "loopback-listener")?;
+    let odom = stack.subscriber::<Odometry>()?;
+    let scan = stack.subscriber::<LaserScan>()?;
+    let mut out = std::io::stdout().lock();
+    writeln!(out, "ready")?;
+    out.flush()?;
+
+    let mut errors = Vec::new();
+    let (mut last_odom, mut last_scan) = (None::<u64>, None::<u64>);
+    let (mut odoms, mut scans) = (0u64, 0u64);
+    let mut waits = WaitLoop::new();
+    let odom_input = waits.input(odom.listener(), None);
+    let scan_input = waits.input(scan.listener(), None);
+    let exit = waits.run(|event| {
+        let result = match event {
+            LoopEvent::Ready(i) if i == odom_input => odom.drain(|m| {
+                let k = m.header().seq;
+                if last_odom.is_some_and(|l| k <= l) {
+                    errors.push(format!("odometry seq {k} after {last_odom:?}"));
+                }
+                if m.pose.x != k as f64 || m.header.stamp_ns != k * 1_000_000 {
+                    errors.push(format!(
+                        "odometry {k} has x={} stamp={}",
+                        m.pose.x, m.header.stamp_ns
+                    ));
+                }
+                last_odom = Some(k);
+                odoms += 1;
+                let _ = writeln!(out, "odom {k} {} {}", m.header.stamp_ns, m.pose.x);
+            }),
+            LoopEvent::Ready(i) if i == scan_input => scan.drain(|m| {
+                let k = m.header.seq;
+                if last_scan.is_some_and(|l| k <= l) {
+                    errors.push(format!("scan seq {k} after {last_scan:?}"));
+                }
+                let wrong = m
+                    .ranges()
+                    .iter()
+                    .enumerate()
+                    .filter(|&(i, &r)| r != (k * 10_000 + i as u64) as f32 / 1000.0)
+                    .count();
+                if wrong > 0 || m.beam_count != 1081 {
+                    errors.push(format!("scan {k}: {wrong} wrong beams of {}", m.beam_count));
+                }
+                last_scan = Some(k);
+                scans += 1;
+                let r = m.ranges();
+                let _ = writeln!(
+                    out,
+                    "scan {k} {} {} {} {}",
+                    m.header.stamp_ns,
+                    r.len(),
+                    r[0],
+                    r[r.len() - 1]
+                );
+            }),
+            _ => Ok(Default::default()),
+        };
+        let _ = out.flush();
+        match result {
+            Ok(_) => Control::Continue,
+            Err(e) => {
+                errors.push(e.to_string());
+                Control::Stop
+            }
+        }
+    });
+    let exit = exit.context("wait loop failed")?;
+    writeln!(
+        out,
+        "summary odoms={odoms} scans={scans} dropped={} errors={} exit={exit:?}",
+        odom.dropped() + scan.dropped(),
+        errors.len()
+    )?;
+    for e in &errors {
+        eprintln!("loopback-listener: {e}");
+    }
+    anyhow::ensure!(errors.is_empty(), "{} samples were wrong", errors.len());
+    Ok(())
+}

@@ -1,0 +1,141 @@
+//! Two real processes exchange scans and odometry through the shared
+//! plumbing, woken by events, in a namespace of their own.
+
+use ipc_types::{LaserScan, Odometry};
+use mfnav_plumbing::testing::{Child, unique_namespace};
+use mfnav_plumbing::{PlumbingError, Stack, list_services};
+use std::process::Command;
+use std::time::Duration;
+
+const TALKER: &str = env!("CARGO_BIN_EXE_mfnav-loopback-talker");
+const LISTENER: &str = env!("CARGO_BIN_EXE_mfnav-loopback-listener");
+
+#[test]
+fn scans_and_odometry_cross_between_processes_in_order() {
+    let ns = unique_namespace("loopback");
+    let mut listener_cmd = Command::new(LISTENER);
+    listener_cmd.args(["--namespace", &ns]);
+    let mut listener = Child::spawn("listener", listener_cmd).unwrap();
+    assert!(
+        listener
+            .wait_for_line(Duration::from_secs(20), |l| l == "ready")
+            .is_some(),
+        "listener did not subscribe"
+    );
+
+    let count = 40;
+    let mut talker_cmd = Command::new(TALKER);
+    talker_cmd.args([
+        "--namespace",
+        &ns,
+        "--count",
+        &count.to_string(),
+        "--period-ms",
+        "2",
+    ]);
+    let mut talker = Child::spawn("talker", talker_cmd).unwrap();
+
+    let last_scan = format!("scan {} ", count - 1);
+    assert!(
+        listener
+            .wait_for_line(Duration::from_secs(30), |l| l.starts_with(&last_scan))
+            .is_some(),
+        "the last scan never arrived"
+    );
+    let talker_status = talker.terminate(Duration::from_secs(10));
+    let listener_status = listener.terminate(Duration::from_secs(10));
+    // The reader thread may still be handing over the last lines.
+    listener.wait_for_line(Duration::from_secs(5), |l| l.starts_with("summary"));
+    let all = listener.lines().to_vec();
+
+    assert!(
+        talker_status.success(),
+        "talker exited with {talker_status}"
+    );
+    assert!(
+        listener_status.success(),
+        "listener exited with {listener_status}"
+    );
+
+    // Content as the talker wrote it (the listener checked every beam itself).
+    let odoms: Vec<_> = all.iter().filter(|l| l.starts_with("odom ")).collect();
+    assert_eq!(odoms.len(), count as usize, "{odoms:?}");
+    let scans: Vec<_> = all.iter().filter(|l| l.starts_with("scan ")).collect();
+    for (k, line) in scans.iter().enumerate() {
+        let f: Vec<&str> = line.split(' ').collect();
+        let k = k as u64;
+        assert_eq!(
+            f[1].parse::<u64>().unwrap(),
+            k,
+            "scans out of order: {line}"
+        );
+        assert_eq!(f[2].parse::<u64>().unwrap(), k * 1_000_000);
+        assert_eq!(f[3], "1081");
+        assert_eq!(f[4].parse::<f32>().unwrap(), (k * 10_000) as f32 / 1000.0);
+        assert_eq!(
+            f[5].parse::<f32>().unwrap(),
+            (k * 10_000 + 1080) as f32 / 1000.0
+        );
+    }
+    let summary = all
+        .iter()
+        .find(|l| l.starts_with("summary"))
+        .expect("summary line");
+    assert!(summary.contains("dropped=0 errors=0"), "{summary}");
+    // iceoryx2 reports SIGTERM as a termination or interrupt request; either
+    // way the loop, not a signal's default action, ended the process.
+    assert!(
+        summary.contains("exit=Terminated") || summary.contains("exit=Interrupted"),
+        "{summary}"
+    );
+
+    // Both processes released their ports: the services are gone.
+    let left = list_services(&ns).unwrap();
+    assert!(left.is_empty(), "services left behind: {left:?}");
+}
+
+#[test]
+fn a_subscriber_of_the_wrong_type_gets_a_clear_error() {
+    let ns = unique_namespace("wrongtype");
+    let stack = Stack::open(&ns, "owner").unwrap();
+    let _scan_pub = stack.publisher::<LaserScan>().unwrap();
+    let other = Stack::open(&ns, "intruder").unwrap();
+    // Odometry on the scan service.
+    let err = other
+        .subscriber_on::<Odometry>(&format!("{ns}/scan"), ipc_types::Topic::Scan)
+        .err()
+        .expect("opening with the wrong type must fail");
+    match &err {
+        PlumbingError::IncompatibleType {
+            service,
+            expected,
+            existing,
+        } => {
+            assert_eq!(service, &format!("{ns}/scan"));
+            assert_eq!(*expected, "mfnav::Odometry.v1");
+            assert_eq!(existing, "mfnav::LaserScan.v1");
+        }
+        other => panic!("unexpected error {other:?}"),
+    }
+    let text = err.to_string();
+    assert!(
+        text.contains("mfnav::LaserScan.v1") && text.contains("mfnav::Odometry.v1"),
+        "{text}"
+    );
+}
+
+#[test]
+fn malformed_samples_are_dropped_and_counted() {
+    let ns = unique_namespace("malformed");
+    let stack = Stack::open(&ns, "both").unwrap();
+    let publisher = stack.publisher::<Odometry>().unwrap();
+    let subscriber = stack.subscriber::<Odometry>().unwrap();
+    publisher.publish_with(|m| m.pose.x = 1.0).unwrap();
+    publisher.publish_with(|m| m.pose.x = f64::NAN).unwrap();
+    publisher.publish_with(|m| m.pose.x = 3.0).unwrap();
+    let mut xs = Vec::new();
+    let counts = subscriber.drain(|m| xs.push(m.pose.x)).unwrap();
+    assert_eq!(xs, vec![1.0, 3.0]);
+    assert_eq!((counts.delivered, counts.dropped), (2, 1));
+    assert_eq!(subscriber.dropped(), 1);
+}
