@@ -1,0 +1,192 @@
+//! Estimator benchmarks (divan): `cargo bench -p mfnav-estimation`.
+//!
+//! - one LIDAR likelihood-field update, 2000 particles x 1081 beams and x 60
+//!   beams (the per particle-beam cost is printed once at start-up from a
+//!   separate timed loop, since divan reports per call);
+//! - one dead-reckoning predict of 2000 particles;
+//! - one waypoint measurement + feedback cycle (`Estimator::on_scan` in
+//!   dead-reckoning mode next to a wall, feedback on).
+
+use divan::{Bencher, black_box};
+use mfnav_estimation::{
+    BeamSet, Estimator, EstimatorParams, LikelihoodField, LikelihoodParams, MotionParams,
+    PoseFilter, PoseFilterParams,
+};
+use mfnav_geom::{OdomSample, Point2, Pose2, Scan};
+use mfnav_world::{Cell, Constraint, OccupancyGrid, Waypoint, WaypointList};
+use std::time::Instant;
+
+const PARTICLES: usize = 2000;
+
+/// A 40 m x 30 m room at 5 cm with an inner block and posts.
+fn room() -> OccupancyGrid {
+    let res = 0.05;
+    let (w, h) = (800, 600);
+    let mut g = OccupancyGrid::new(w, h, res, Pose2::new(-2.0, -2.0, 0.0), Cell::Free);
+    let wall = |a: Point2, b: Point2, g: &mut OccupancyGrid| {
+        let n = ((b - a).norm() / (0.25 * res)).ceil() as usize + 1;
+        for k in 0..=n {
+            let q = a + (b - a).scale(k as f64 / n as f64);
+            if let Some((c, r)) = g.cell_of(q) {
+                g.set(c, r, Cell::Occupied);
+            }
+        }
+    };
+    let p = Point2::new;
+    for (a, b) in [
+        (p(0.0, 0.0), p(36.0, 0.0)),
+        (p(36.0, 0.0), p(36.0, 26.0)),
+        (p(36.0, 26.0), p(0.0, 26.0)),
+        (p(0.0, 26.0), p(0.0, 0.0)),
+        (p(10.0, 8.0), p(26.0, 8.0)),
+        (p(26.0, 8.0), p(26.0, 18.0)),
+        (p(26.0, 18.0), p(10.0, 18.0)),
+        (p(10.0, 18.0), p(10.0, 8.0)),
+    ] {
+        wall(a, b, &mut g);
+    }
+    g
+}
+
+/// A scan of `beams` beams over 270 deg with plausible ranges.
+fn scan(beams: usize) -> Scan {
+    let inc = 270f32.to_radians() / (beams - 1) as f32;
+    Scan {
+        stamp_ns: 1,
+        angle_min: -135f32.to_radians(),
+        angle_increment: inc,
+        range_min: 0.1,
+        range_max: 30.0,
+        ranges: (0..beams)
+            .map(|i| 3.0 + 2.0 * ((i as f32) * 0.01).sin())
+            .collect(),
+        ..Scan::default()
+    }
+}
+
+fn pose_filter() -> PoseFilter {
+    let mut f = PoseFilter::new(
+        PoseFilterParams {
+            particles: PARTICLES,
+            ..PoseFilterParams::default()
+        },
+        MotionParams::default(),
+        1,
+    );
+    f.init_gaussian(
+        Pose2::new(5.0, 4.0, 0.3),
+        [[0.25, 0.0, 0.0], [0.0, 0.25, 0.0], [0.0, 0.0, 0.05]],
+    );
+    f
+}
+
+fn field_and_beams(beams: usize) -> (LikelihoodField, BeamSet) {
+    let p = LikelihoodParams {
+        max_beams: beams,
+        ..LikelihoodParams::default()
+    };
+    let field = LikelihoodField::new(&room(), &p);
+    let mut b = BeamSet::default();
+    field.prepare(&scan(beams), &p, &mut b);
+    assert_eq!(b.len(), beams);
+    (field, b)
+}
+
+fn main() {
+    // Per particle-beam figures, printed before divan's table.
+    for beams in [1081, 60] {
+        let (field, b) = field_and_beams(beams);
+        let mut f = pose_filter();
+        let reps = if beams > 100 { 20 } else { 200 };
+        f.weigh_lidar(&field, &b);
+        let t = Instant::now();
+        for _ in 0..reps {
+            black_box(f.weigh_lidar(&field, &b));
+        }
+        let ns = t.elapsed().as_nanos() as f64 / reps as f64;
+        println!(
+            "likelihood field {PARTICLES} x {beams}: {:.3} ms per update, {:.2} ns per particle-beam",
+            ns * 1e-6,
+            ns / (PARTICLES * beams) as f64
+        );
+    }
+    divan::main();
+}
+
+#[divan::bench(args = [1081, 60])]
+fn likelihood_field_update(bencher: Bencher, beams: usize) {
+    let (field, b) = field_and_beams(beams);
+    let mut f = pose_filter();
+    bencher.bench_local(|| black_box(f.weigh_lidar(&field, &b)));
+}
+
+#[divan::bench]
+fn dead_reckoning_predict(bencher: Bencher) {
+    let mut f = pose_filter();
+    bencher.bench_local(|| f.predict_delta(black_box(Pose2::new(0.2, 0.01, 0.02))));
+}
+
+#[divan::bench]
+fn waypoint_measurement_and_feedback(bencher: Bencher) {
+    // Wall along y = 0, waypoint 1 m from it, robot 2 m from it, a 1081-beam
+    // scan of the wall; every cycle has a motion update, so feedback runs.
+    let wps = WaypointList {
+        frame: "map".into(),
+        switch_radius: 0.25,
+        waypoints: vec![Waypoint {
+            position: Point2::new(1000.0, 1.0),
+            constraint: Constraint::Wall { d: 1.0 },
+        }],
+    };
+    let mut est = Estimator::new(
+        EstimatorParams::default(),
+        None,
+        wps,
+        Pose2::new(998.0, 2.3, 0.0),
+        [[0.25, 0.0, 0.0], [0.0, 0.25, 0.0], [0.0, 0.0, 0.001]],
+        3,
+    )
+    .unwrap();
+    let beams = 1081;
+    let inc = 270f32.to_radians() / (beams - 1) as f32;
+    let amin = -135f32.to_radians();
+    let ranges: Vec<f32> = (0..beams)
+        .map(|i| {
+            let a = amin + i as f32 * inc;
+            // Wall 2 m to the right (y = 0 with the robot at y = 2).
+            if a.sin() < -0.05 {
+                -2.0 / a.sin()
+            } else {
+                f32::INFINITY
+            }
+        })
+        .map(|r| if r > 30.0 { f32::INFINITY } else { r })
+        .collect();
+    let mut t = 0u64;
+    let mut x = 998.0;
+    est.on_odom(&OdomSample {
+        stamp_ns: t,
+        pose: Pose2::new(x, 2.0, 0.0),
+        ..OdomSample::default()
+    });
+    bencher.bench_local(|| {
+        t += 250_000_000;
+        // Keep the robot near the waypoint: drive back and forth.
+        x = if x > 999.0 { 998.0 } else { x + 0.21 };
+        est.on_odom(&OdomSample {
+            stamp_ns: t,
+            pose: Pose2::new(x, 2.0, 0.0),
+            ..OdomSample::default()
+        });
+        let s = Scan {
+            stamp_ns: t,
+            angle_min: amin,
+            angle_increment: inc,
+            range_min: 0.1,
+            range_max: 30.0,
+            ranges: ranges.clone(),
+            ..Scan::default()
+        };
+        black_box(est.on_scan(&s))
+    });
+}

@@ -1,0 +1,907 @@
+//! The estimator facade: both particle filters, the mutual feedback and the
+//! waypoint sequencing behind three input methods (`on_odom`, `on_gnss`,
+//! `on_scan`). The estimator process and the in-process experiment runner
+//! both drive exactly this type.
+
+use crate::constraint::{self, NoMeasurement, WallMeasurement};
+use crate::field::{BeamSet, LikelihoodField};
+use crate::params::{EstimatorParams, Mode};
+use crate::pose_filter::{PoseFilter, PoseParticle};
+use crate::waypoint_filter::{WaypointFilter, WaypointParticle};
+use mfnav_geom::{Gaussian2, OdomSample, Point2, Pose2, Scan, normalize_angle};
+use mfnav_world::{Constraint, OccupancyGrid, SequenceEvent, Sequencer, WaypointList};
+use nalgebra::{Matrix2, Vector2};
+use rand::SeedableRng;
+use rand::rngs::Xoshiro256PlusPlus;
+use serde::{Deserialize, Serialize};
+
+/// Why an [`Estimator`] could not be built or (re)initialised.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum EstimatorError {
+    /// `mode = "lidar-map"` was configured without a map.
+    #[error("mode lidar-map needs a map, none was given")]
+    MapRequired,
+    /// The map cannot be used (zero size or resolution).
+    #[error("unusable map: {0}")]
+    BadMap(String),
+    /// A parameter is out of range.
+    #[error("invalid parameter `{name}`: {reason}")]
+    InvalidParam {
+        /// Dotted key, as in the config file.
+        name: &'static str,
+        /// What is wrong with it.
+        reason: String,
+    },
+    /// The initial pose or covariance is not finite.
+    #[error("initial pose or covariance is not finite")]
+    InvalidInitialPose,
+    /// Global initialisation needs a map with free cells.
+    #[error("global initialisation needs a map with free space")]
+    NoFreeSpace,
+}
+
+/// A GNSS position fix in the map frame.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct GnssFix {
+    /// Time of the fix, nanoseconds on the producer's clock.
+    pub stamp_ns: u64,
+    /// Position of `base_link` in the map frame, metres.
+    pub position: Point2,
+    /// Covariance of the position, m^2.
+    pub cov: [[f64; 2]; 2],
+}
+
+/// What [`Estimator::on_odom`] did with a reading.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub enum OdomOutcome {
+    /// First reading: it only sets the reference.
+    First,
+    /// Integrated into the pending motion; below the update thresholds.
+    Accumulated,
+    /// The pending motion crossed `update_min_d`/`update_min_a` and the
+    /// particles were moved (a correction is now due).
+    Predicted,
+    /// The step was longer than physically possible in the elapsed time:
+    /// not integrated; the particles were spread (kidnap).
+    Kidnapped {
+        /// Length of the step, metres.
+        step: f64,
+        /// Longest plausible step, metres.
+        allowed: f64,
+        /// Rotation of the step, radians.
+        turn: f64,
+    },
+    /// The stamp is older than the previous reading's: rejected.
+    RejectedTimeBackwards,
+    /// The pose is not finite: rejected.
+    RejectedInvalid,
+}
+
+/// What [`Estimator::on_gnss`] did with a fix.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub enum GnssOutcome {
+    /// GNSS is disabled in the configuration.
+    Disabled,
+    /// The particles were re-weighted by the fix.
+    Applied {
+        /// The filter resampled afterwards.
+        resampled: bool,
+        /// All weights had collapsed and were reset.
+        recovered: bool,
+    },
+    /// Farther from the pose estimate than the gate allows.
+    RejectedOutlier {
+        /// Squared Mahalanobis distance of the fix.
+        mahalanobis_sq: f64,
+    },
+    /// Not finite or a covariance that is not positive definite.
+    RejectedInvalid,
+    /// Older than the previous fix.
+    RejectedTimeBackwards,
+}
+
+/// The self-position estimate.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct PoseEstimate {
+    /// Believed pose of `base_link` in `map` (filter mean plus the odometry
+    /// not yet applied to the particles).
+    pub mean: Pose2,
+    /// Covariance of (x, y, yaw).
+    pub cov: [[f64; 3]; 3],
+    /// Number of particles.
+    pub particles: usize,
+    /// Effective sample size.
+    pub ess: f64,
+}
+
+/// Progress of one waypoint along the course.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum WaypointStatus {
+    /// Not yet active.
+    Pending,
+    /// The waypoint the robot is driving to.
+    Active,
+    /// Reached (the switching rule fired).
+    Reached,
+    /// Passed over by [`Estimator::skip_active`].
+    Skipped,
+}
+
+/// One waypoint as the estimator sees it.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct WaypointState {
+    /// Nominal position from the waypoint file, map frame.
+    pub nominal: Point2,
+    /// Corrected position (believed map frame) and its covariance; for a
+    /// pending waypoint the nominal one with the current pose spread, for a
+    /// reached one the estimate at the moment it was reached.
+    pub corrected: Gaussian2,
+    /// The geometric constraint it carries.
+    pub constraint: Constraint,
+    /// Where it is in the course.
+    pub status: WaypointStatus,
+}
+
+/// Why a scan was not used.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum ScanRejection {
+    /// The stamp is older than the previous scan's.
+    TimeWentBackwards,
+    /// Non-finite angles or no beams.
+    Malformed,
+}
+
+/// Summary of the waypoint measurement of one cycle.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct MeasurementSummary {
+    /// Index of the waypoint measured.
+    pub waypoint: usize,
+    /// The measured position `D`, believed frame.
+    pub measured: Point2,
+    /// The foot point `q` (corner: the wall intersection).
+    pub foot: Point2,
+    /// 1 for a wall, 2 for a corner.
+    pub walls: usize,
+}
+
+/// What the pose feedback did.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct FeedbackReport {
+    /// Change of the pose mean position, metres.
+    pub shift: Point2,
+    /// Its length, metres.
+    pub distance: f64,
+    /// Change of the pose mean yaw, radians.
+    pub yaw_shift: f64,
+    /// Effective sample size right after the re-weighting.
+    pub ess_after_reweight: f64,
+}
+
+/// Running counters of an estimator, all since construction.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct Counters {
+    /// Scans received.
+    pub scans: u64,
+    /// Scans rejected (time backwards, malformed).
+    pub scans_rejected: u64,
+    /// Odometry readings received.
+    pub odom: u64,
+    /// Odometry readings rejected (time backwards, not finite).
+    pub odom_rejected: u64,
+    /// Odometry jumps handled as kidnaps.
+    pub kidnaps: u64,
+    /// Motion updates of the particles.
+    pub motion_updates: u64,
+    /// LIDAR likelihood-field corrections.
+    pub lidar_updates: u64,
+    /// GNSS corrections applied.
+    pub gnss_updates: u64,
+    /// GNSS fixes rejected.
+    pub gnss_rejected: u64,
+    /// Pose filter resamplings.
+    pub resamples: u64,
+    /// Weight collapses recovered.
+    pub recoveries: u64,
+    /// Random particles injected.
+    pub injected: u64,
+    /// Waypoint measurements found.
+    pub measurements: u64,
+    /// Cycles without measurement, per reason, indexed by
+    /// [`NoMeasurement::index`].
+    pub no_measurement: [u64; 9],
+    /// Feedback applications to the pose filter.
+    pub feedback_applied: u64,
+    /// Waypoints reached.
+    pub waypoints_reached: u64,
+}
+
+impl Counters {
+    /// Cycles without measurement for `reason`.
+    pub fn no_measurement(&self, reason: NoMeasurement) -> u64 {
+        self.no_measurement[reason.index()]
+    }
+}
+
+/// What one [`Estimator::on_scan`] cycle did.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CycleReport {
+    /// Stamp of the scan.
+    pub stamp_ns: u64,
+    /// Set when the scan was not used (nothing else happened then).
+    pub rejected: Option<ScanRejection>,
+    /// A LIDAR likelihood-field correction ran.
+    pub lidar_applied: bool,
+    /// The waypoint measurement, or why there was none.
+    pub measurement: Result<MeasurementSummary, NoMeasurement>,
+    /// The pose feedback, when applied.
+    pub feedback: Option<FeedbackReport>,
+    /// The pose filter resampled.
+    pub resampled: bool,
+    /// All pose weights had collapsed and were reset (never NaN).
+    pub recovered: bool,
+    /// Random particles injected.
+    pub injected: usize,
+    /// `(reached, now_active)` when the active waypoint switched.
+    pub switched: Option<(usize, usize)>,
+    /// The course is finished (after this cycle).
+    pub finished: bool,
+    /// Counters after this cycle.
+    pub counters: Counters,
+}
+
+impl CycleReport {
+    fn new(stamp_ns: u64) -> Self {
+        Self {
+            stamp_ns,
+            rejected: None,
+            lidar_applied: false,
+            measurement: Err(NoMeasurement::NoActiveWaypoint),
+            feedback: None,
+            resampled: false,
+            recovered: false,
+            injected: 0,
+            switched: None,
+            finished: false,
+            counters: Counters::default(),
+        }
+    }
+}
+
+/// Self-position and waypoint estimation with mutual feedback.
+///
+/// Processing order inside [`Estimator::on_scan`] (fixed, deterministic):
+/// 1. reject a scan whose stamp goes backwards or that is malformed;
+/// 2. LIDAR likelihood-field correction (`lidar-map` mode, when the robot
+///    moved since the last correction);
+/// 3. waypoint measurement of the active waypoint with the believed pose;
+/// 4. waypoint filter: prediction with the pose spread, measurement update,
+///    closed-form product (eq. 12);
+/// 5. feedback (when on, measured and a correction is due): pose particles
+///    re-weighted along the constrained directions, resampled; the waypoint
+///    estimate moves with the believed frame; the narrowed pose spread sets
+///    the waypoint spread;
+/// 6. ESS-triggered resampling after a LIDAR correction;
+/// 7. waypoint sequencing ([`Sequencer`]) with the believed pose and the
+///    corrected active waypoint.
+#[derive(Debug, Clone)]
+pub struct Estimator {
+    params: EstimatorParams,
+    field: Option<LikelihoodField>,
+    has_map: bool,
+    beams: BeamSet,
+    pose: PoseFilter,
+    wp: WaypointFilter,
+    ransac_rng: Xoshiro256PlusPlus,
+    waypoints: WaypointList,
+    states: Vec<WaypointState>,
+    seq: Sequencer,
+    last_odom: Option<OdomSample>,
+    pending: Pose2,
+    correction_due: bool,
+    last_scan_ns: Option<u64>,
+    last_gnss_ns: Option<u64>,
+    counters: Counters,
+}
+
+fn check(cond: bool, name: &'static str, reason: &str) -> Result<(), EstimatorError> {
+    if cond {
+        Ok(())
+    } else {
+        Err(EstimatorError::InvalidParam {
+            name,
+            reason: reason.to_string(),
+        })
+    }
+}
+
+fn validate(p: &EstimatorParams) -> Result<(), EstimatorError> {
+    let m = &p.motion;
+    check(p.pose.particles > 0, "pose.particles", "must be positive")?;
+    check(
+        (0.0..=1.0).contains(&p.pose.resample_ess_ratio),
+        "pose.resample_ess_ratio",
+        "must be in [0, 1]",
+    )?;
+    check(
+        !p.pose.kld || (p.pose.min_particles > 0 && p.pose.min_particles <= p.pose.max_particles),
+        "pose.min_particles",
+        "must be positive and not above max_particles",
+    )?;
+    check(p.pose.kld_err > 0.0, "pose.kld_err", "must be positive")?;
+    check(
+        p.pose.kld_bin_xy > 0.0,
+        "pose.kld_bin_xy",
+        "must be positive",
+    )?;
+    check(
+        p.pose.kld_bin_yaw > 0.0,
+        "pose.kld_bin_yaw",
+        "must be positive",
+    )?;
+    check(
+        p.pose.alpha_slow >= 0.0 && p.pose.alpha_fast >= 0.0,
+        "pose.alpha_slow",
+        "recovery rates must be non-negative",
+    )?;
+    for (v, name) in [
+        (m.alpha1, "motion.alpha1"),
+        (m.alpha2, "motion.alpha2"),
+        (m.alpha3, "motion.alpha3"),
+        (m.alpha4, "motion.alpha4"),
+        (m.update_min_d, "motion.update_min_d"),
+        (m.update_min_a, "motion.update_min_a"),
+        (m.jump_margin, "motion.jump_margin"),
+        (m.kidnap_sigma_xy, "motion.kidnap_sigma_xy"),
+        (m.kidnap_sigma_yaw, "motion.kidnap_sigma_yaw"),
+    ] {
+        check(
+            v.is_finite() && v >= 0.0,
+            name,
+            "must be finite and non-negative",
+        )?;
+    }
+    check(m.max_speed > 0.0, "motion.max_speed", "must be positive")?;
+    check(
+        m.max_yaw_rate > 0.0,
+        "motion.max_yaw_rate",
+        "must be positive",
+    )?;
+    let l = &p.lidar;
+    check(l.sigma_hit > 0.0, "lidar.sigma_hit", "must be positive")?;
+    check(l.max_dist > 0.0, "lidar.max_dist", "must be positive")?;
+    check(
+        l.z_hit >= 0.0 && l.z_rand >= 0.0,
+        "lidar.z_hit",
+        "mixture weights must be non-negative",
+    )?;
+    let w = &p.waypoint;
+    check(w.particles > 0, "waypoint.particles", "must be positive")?;
+    check(
+        w.measurement_sigma > 0.0,
+        "waypoint.measurement_sigma",
+        "must be positive",
+    )?;
+    check(w.min_sigma > 0.0, "waypoint.min_sigma", "must be positive")?;
+    check(
+        w.inlier_dist > 0.0,
+        "waypoint.inlier_dist",
+        "must be positive",
+    )?;
+    check(
+        w.segment_radius > 0.0,
+        "waypoint.segment_radius",
+        "must be positive",
+    )?;
+    check(p.gnss.gate > 0.0, "gnss.gate", "must be positive")?;
+    Ok(())
+}
+
+impl Estimator {
+    /// Builds the estimator. `map` is required in `lidar-map` mode (the
+    /// likelihood field is precomputed here, once); in `dead-reckoning` mode
+    /// it is optional and only used for global initialisation and random
+    /// injection. Particles start around `initial` with covariance
+    /// `initial_cov` (x, y, yaw). All randomness derives from `seed`.
+    pub fn new(
+        params: EstimatorParams,
+        map: Option<OccupancyGrid>,
+        waypoints: WaypointList,
+        initial: Pose2,
+        initial_cov: [[f64; 3]; 3],
+        seed: u64,
+    ) -> Result<Self, EstimatorError> {
+        validate(&params)?;
+        if params.mode == Mode::LidarMap && map.is_none() {
+            return Err(EstimatorError::MapRequired);
+        }
+        if !initial.is_finite() || initial_cov.iter().flatten().any(|v| !v.is_finite()) {
+            return Err(EstimatorError::InvalidInitialPose);
+        }
+        if let Some(m) = &map
+            && (m.width == 0
+                || m.height == 0
+                || m.resolution.is_nan()
+                || m.resolution <= 0.0
+                || m.cells.len() != m.width * m.height)
+        {
+            return Err(EstimatorError::BadMap(format!(
+                "{}x{} cells at {} m with {} values",
+                m.width,
+                m.height,
+                m.resolution,
+                m.cells.len()
+            )));
+        }
+        let mut pose = PoseFilter::new(params.pose.clone(), params.motion.clone(), seed);
+        if let Some(m) = &map {
+            pose.set_free_space(m);
+        }
+        pose.init_gaussian(initial, initial_cov);
+        let field = match (&map, params.mode) {
+            (Some(m), Mode::LidarMap) => Some(LikelihoodField::new(m, &params.lidar)),
+            _ => None,
+        };
+        let wp = WaypointFilter::new(params.waypoint.clone(), seed ^ 0x9E37_79B9_7F4A_7C15);
+        let ransac_rng = Xoshiro256PlusPlus::seed_from_u64(seed ^ 0xD1B5_4A32_D192_ED03);
+        let seq = Sequencer::new(waypoints.waypoints.len(), waypoints.switch_radius);
+        let mut est = Self {
+            params,
+            field,
+            has_map: map.is_some(),
+            beams: BeamSet::default(),
+            pose,
+            wp,
+            ransac_rng,
+            states: Vec::new(),
+            waypoints,
+            seq,
+            last_odom: None,
+            pending: Pose2::default(),
+            correction_due: true,
+            last_scan_ns: None,
+            last_gnss_ns: None,
+            counters: Counters::default(),
+        };
+        est.reset_waypoint_states();
+        Ok(est)
+    }
+
+    fn reset_waypoint_states(&mut self) {
+        let g = self.pose.position_gaussian(self.params.waypoint.min_sigma);
+        self.states = self
+            .waypoints
+            .waypoints
+            .iter()
+            .map(|w| WaypointState {
+                nominal: w.position,
+                corrected: Gaussian2 {
+                    mean: w.position,
+                    cov: g.cov,
+                },
+                constraint: w.constraint,
+                status: WaypointStatus::Pending,
+            })
+            .collect();
+        self.activate_current();
+    }
+
+    fn activate_current(&mut self) {
+        let a = self.seq.active();
+        if a < self.states.len() {
+            self.states[a].status = WaypointStatus::Active;
+            let cov = self.pose_cov_xy();
+            self.wp.activate(self.states[a].nominal, cov);
+            self.states[a].corrected = self.wp.estimate();
+        }
+    }
+
+    fn pose_cov_xy(&self) -> [[f64; 2]; 2] {
+        let c = self.pose.covariance();
+        [[c[0][0], c[0][1]], [c[1][0], c[1][1]]]
+    }
+
+    /// Standard deviation of the position along its most uncertain axis.
+    fn pose_sigma_max(&self) -> f64 {
+        let c = self.pose_cov_xy();
+        let m = Matrix2::new(c[0][0], c[0][1], c[1][0], c[1][1]);
+        let e = m.symmetric_eigenvalues();
+        e[0].max(e[1]).max(0.0).sqrt()
+    }
+
+    /// The parameters in force.
+    pub fn params(&self) -> &EstimatorParams {
+        &self.params
+    }
+
+    /// The believed pose: filter mean composed with the odometry not yet
+    /// applied to the particles.
+    pub fn pose(&self) -> PoseEstimate {
+        PoseEstimate {
+            mean: self.pose.mean().compose(self.pending),
+            cov: self.pose.covariance(),
+            particles: self.pose.len(),
+            ess: self.pose.ess(),
+        }
+    }
+
+    /// All waypoints with their corrected positions and status.
+    pub fn waypoints(&self) -> &[WaypointState] {
+        &self.states
+    }
+
+    /// Index of the active waypoint (the waypoint count once finished).
+    pub fn active_index(&self) -> usize {
+        self.seq.active()
+    }
+
+    /// True once the last waypoint was reached.
+    pub fn is_finished(&self) -> bool {
+        self.seq.is_finished()
+    }
+
+    /// The self-position particles (odometry pending since the last motion
+    /// update not applied).
+    pub fn pose_particles(&self) -> &[PoseParticle] {
+        self.pose.particles()
+    }
+
+    /// The particles of the active waypoint's filter.
+    pub fn waypoint_particles(&self) -> &[WaypointParticle] {
+        self.wp.particles()
+    }
+
+    /// Counters since construction.
+    pub fn counters(&self) -> Counters {
+        self.counters
+    }
+
+    /// Restarts the pose filter around `pose` with covariance `cov` (after a
+    /// process restart from the last published pose). The waypoint progress
+    /// is kept; the active waypoint's filter restarts with the new spread.
+    pub fn reinitialize(&mut self, pose: Pose2, cov: [[f64; 3]; 3]) -> Result<(), EstimatorError> {
+        if !pose.is_finite() || cov.iter().flatten().any(|v| !v.is_finite()) {
+            return Err(EstimatorError::InvalidInitialPose);
+        }
+        self.pose.init_gaussian(pose, cov);
+        self.pending = Pose2::default();
+        self.correction_due = true;
+        self.activate_current();
+        Ok(())
+    }
+
+    /// Global initialisation: particles uniform over the map's free space.
+    pub fn initialize_global(&mut self) -> Result<(), EstimatorError> {
+        if !self.has_map || !self.pose.init_uniform() {
+            return Err(EstimatorError::NoFreeSpace);
+        }
+        self.pending = Pose2::default();
+        self.correction_due = true;
+        self.activate_current();
+        Ok(())
+    }
+
+    /// Marks the active waypoint skipped and activates the next one (for a
+    /// navigator that gives up on a waypoint). Returns the new active index.
+    pub fn skip_active(&mut self) -> usize {
+        let a = self.seq.active();
+        if a < self.states.len() {
+            // The switching rule fires when the believed position is on the
+            // corrected waypoint: use it to advance by exactly one.
+            let at = self.states[a].corrected.mean;
+            let ev = self.seq.update(at, at);
+            self.states[a].status = WaypointStatus::Skipped;
+            if let SequenceEvent::Switched { .. } = ev {
+                self.activate_current();
+            }
+        }
+        self.seq.active()
+    }
+
+    /// Feeds one odometry reading. The relative motion since the previous
+    /// reading accumulates until it exceeds `update_min_d` or `update_min_a`
+    /// (AMCL's gating); then the particles move by one noisy sample of it.
+    pub fn on_odom(&mut self, odom: &OdomSample) -> OdomOutcome {
+        self.counters.odom += 1;
+        if !odom.pose.is_finite() {
+            self.counters.odom_rejected += 1;
+            return OdomOutcome::RejectedInvalid;
+        }
+        let Some(last) = self.last_odom else {
+            self.last_odom = Some(*odom);
+            return OdomOutcome::First;
+        };
+        if odom.stamp_ns < last.stamp_ns {
+            self.counters.odom_rejected += 1;
+            return OdomOutcome::RejectedTimeBackwards;
+        }
+        let m = &self.params.motion;
+        let dt = (odom.stamp_ns - last.stamp_ns) as f64 * 1e-9;
+        let delta = last.pose.between(odom.pose);
+        let step = delta.x.hypot(delta.y);
+        let turn = normalize_angle(delta.yaw).abs();
+        let allowed = m.max_speed * dt + m.jump_margin;
+        let allowed_turn = m.max_yaw_rate * dt + m.jump_margin;
+        self.last_odom = Some(*odom);
+        if step > allowed || turn > allowed_turn {
+            self.counters.kidnaps += 1;
+            let (sxy, syaw) = (m.kidnap_sigma_xy, m.kidnap_sigma_yaw);
+            // Apply what is pending, then spread: the jump itself is not
+            // integrated (it is not a motion the robot can have made).
+            self.flush_pending();
+            self.pose.spread(sxy, syaw);
+            self.correction_due = true;
+            return OdomOutcome::Kidnapped {
+                step,
+                allowed,
+                turn,
+            };
+        }
+        self.pending = self.pending.compose(delta);
+        if self.pending.x.hypot(self.pending.y) >= m.update_min_d
+            || normalize_angle(self.pending.yaw).abs() >= m.update_min_a
+        {
+            self.flush_pending();
+            OdomOutcome::Predicted
+        } else {
+            OdomOutcome::Accumulated
+        }
+    }
+
+    fn flush_pending(&mut self) {
+        if self.pending != Pose2::default() {
+            self.pose.predict_delta(self.pending);
+            self.pending = Pose2::default();
+            self.counters.motion_updates += 1;
+            self.correction_due = true;
+        }
+    }
+
+    /// Feeds a GNSS fix (when enabled): the particles are re-weighted by
+    /// `N(fix, cov)` after an outlier gate on the squared Mahalanobis distance
+    /// of the fix from the pose estimate (pose and fix covariances summed).
+    pub fn on_gnss(&mut self, fix: &GnssFix) -> GnssOutcome {
+        if !self.params.gnss.enabled {
+            return GnssOutcome::Disabled;
+        }
+        if self.last_gnss_ns.is_some_and(|t| fix.stamp_ns < t) {
+            self.counters.gnss_rejected += 1;
+            return GnssOutcome::RejectedTimeBackwards;
+        }
+        let Ok(g) = Gaussian2::new(fix.position, fix.cov) else {
+            self.counters.gnss_rejected += 1;
+            return GnssOutcome::RejectedInvalid;
+        };
+        self.last_gnss_ns = Some(fix.stamp_ns);
+        let pending = self.pending;
+        let believed = self.pose.mean().compose(pending).position();
+        let pc = self.pose_cov_xy();
+        let sum = Matrix2::new(
+            pc[0][0] + g.cov[0][0],
+            pc[0][1] + g.cov[0][1],
+            pc[1][0] + g.cov[1][0],
+            pc[1][1] + g.cov[1][1],
+        );
+        let d = Vector2::new(fix.position.x - believed.x, fix.position.y - believed.y);
+        let m2 = sum
+            .try_inverse()
+            .map_or(f64::INFINITY, |i| (d.transpose() * i * d)[(0, 0)]);
+        if m2.is_nan() || m2 > self.params.gnss.gate {
+            self.counters.gnss_rejected += 1;
+            return GnssOutcome::RejectedOutlier { mahalanobis_sq: m2 };
+        }
+        let info = g.information();
+        let z = fix.position;
+        let norm = self.pose.reweight_log(|p| {
+            let q = p.compose(pending);
+            let v = Vector2::new(q.x - z.x, q.y - z.y);
+            -0.5 * (v.transpose() * info * v)[(0, 0)]
+        });
+        self.counters.gnss_updates += 1;
+        if norm.collapsed {
+            self.counters.recoveries += 1;
+        }
+        let resampled = self.pose.needs_resampling();
+        if resampled {
+            let out = self.pose.resample();
+            self.counters.resamples += 1;
+            self.counters.injected += out.injected as u64;
+        }
+        GnssOutcome::Applied {
+            resampled,
+            recovered: norm.collapsed,
+        }
+    }
+
+    /// One estimator cycle on a scan (see the type's documentation for the
+    /// order of the steps).
+    pub fn on_scan(&mut self, scan: &Scan) -> CycleReport {
+        self.counters.scans += 1;
+        let mut rep = CycleReport::new(scan.stamp_ns);
+        if self.last_scan_ns.is_some_and(|t| scan.stamp_ns < t) {
+            return self.reject(rep, ScanRejection::TimeWentBackwards);
+        }
+        if !(scan.angle_min.is_finite() && scan.angle_increment.is_finite())
+            || scan.ranges.is_empty()
+        {
+            return self.reject(rep, ScanRejection::Malformed);
+        }
+        self.last_scan_ns = Some(scan.stamp_ns);
+        let due = self.correction_due;
+
+        // 2. LIDAR likelihood field.
+        if due && let Some(field) = &self.field {
+            field.prepare(scan, &self.params.lidar, &mut self.beams);
+            if !self.beams.is_empty() {
+                let norm = self.pose.weigh_lidar(field, &self.beams);
+                rep.lidar_applied = true;
+                self.counters.lidar_updates += 1;
+                if norm.collapsed {
+                    rep.recovered = true;
+                    self.counters.recoveries += 1;
+                }
+            }
+        }
+
+        // 3. Waypoint measurement.
+        let believed = self.pose.mean().compose(self.pending);
+        let active = self.seq.active();
+        let measurement: Result<WallMeasurement, NoMeasurement> = if active < self.states.len() {
+            let wp = self.waypoints.waypoints[active];
+            if matches!(wp.constraint, Constraint::None) {
+                Err(NoMeasurement::NoConstraint)
+            } else if believed.position().distance(wp.position)
+                > self.params.waypoint.max_robot_distance
+            {
+                Err(NoMeasurement::TooFar)
+            } else {
+                let pts = scan.points_in_frame(believed);
+                let mut wpar = self.params.waypoint.clone();
+                wpar.search_margin += wpar.search_sigmas * self.pose_sigma_max();
+                constraint::measure(&pts, &wp, believed.position(), &wpar, &mut self.ransac_rng)
+            }
+        } else {
+            Err(NoMeasurement::NoActiveWaypoint)
+        };
+        match &measurement {
+            Ok(m) => {
+                self.counters.measurements += 1;
+                rep.measurement = Ok(MeasurementSummary {
+                    waypoint: active,
+                    measured: m.measured,
+                    foot: m.foot,
+                    walls: m.constraints.len(),
+                });
+            }
+            Err(r) => {
+                self.counters.no_measurement[r.index()] += 1;
+                rep.measurement = Err(*r);
+            }
+        }
+
+        // 4. Waypoint filter.
+        if active < self.states.len() {
+            let cov = self.pose_cov_xy();
+            self.wp.predict(cov);
+            if let Ok(m) = &measurement {
+                self.wp.update(m, cov);
+            }
+        }
+
+        // 5. Mutual feedback into the pose filter.
+        if self.params.feedback
+            && due
+            && let Ok(m) = &measurement
+        {
+            let fb = self.feedback(m, believed);
+            self.wp.shift(fb.shift);
+            let cov = self.pose_cov_xy();
+            self.wp.follow_pose_spread(cov);
+            rep.feedback = Some(fb);
+            rep.resampled = true;
+            self.counters.feedback_applied += 1;
+            self.counters.resamples += 1;
+        }
+
+        // 6. ESS-triggered resampling after a LIDAR correction.
+        if rep.lidar_applied && !rep.resampled && self.pose.needs_resampling() {
+            let out = self.pose.resample();
+            rep.resampled = true;
+            rep.injected = out.injected;
+            self.counters.resamples += 1;
+            self.counters.injected += out.injected as u64;
+        }
+        if due {
+            self.correction_due = false;
+        }
+
+        // 7. Sequencing with the believed pose and the corrected waypoint.
+        if active < self.states.len() {
+            self.states[active].corrected = self.wp.estimate();
+            let believed = self.pose.mean().compose(self.pending).position();
+            match self.seq.update(believed, self.wp.estimate().mean) {
+                SequenceEvent::Driving { .. } => {}
+                SequenceEvent::Switched { reached, active } => {
+                    self.states[reached].status = WaypointStatus::Reached;
+                    self.counters.waypoints_reached += 1;
+                    rep.switched = Some((reached, active));
+                    self.activate_current();
+                }
+                SequenceEvent::Finished => {
+                    self.states[active].status = WaypointStatus::Reached;
+                    self.counters.waypoints_reached += 1;
+                }
+            }
+        }
+        rep.finished = self.seq.is_finished();
+        rep.counters = self.counters;
+        rep
+    }
+
+    fn reject(&mut self, mut rep: CycleReport, why: ScanRejection) -> CycleReport {
+        self.counters.scans_rejected += 1;
+        rep.rejected = Some(why);
+        rep.measurement = Err(NoMeasurement::NoScanPoints);
+        rep.finished = self.seq.is_finished();
+        rep.counters = self.counters;
+        rep
+    }
+
+    /// Re-weights the pose particles by how well each explains the sensed
+    /// wall geometry given the nominal waypoint, then resamples.
+    ///
+    /// The wall lines were measured in the believed frame (pose `believed`).
+    /// For particle `x_i`, the same lines seen from `x_i` are
+    /// `x_i * believed^-1 * line`; the residual of constraint `k` is
+    /// `n_k . (W - q_k) - d_k` (signed distance of the nominal waypoint `W`
+    /// from the wall, minus the distance it should have). For the mean
+    /// particle that is `n . (W - D)`: the believed-pose correction implied
+    /// by the waypoint is `pose + (W - D)` projected on the normal. Only the
+    /// constrained directions enter the weights; the Monte Carlo drift of
+    /// the mean along a single wall, which the measurement says nothing
+    /// about, is removed after resampling.
+    fn feedback(&mut self, m: &WallMeasurement, believed: Pose2) -> FeedbackReport {
+        let w = self.states[self.seq.active()].nominal;
+        let pending = self.pending;
+        let inv = believed.inverse();
+        // Lines in the robot frame of the believed pose.
+        let rel: Vec<(Point2, Point2, f64)> = m
+            .constraints
+            .iter()
+            .map(|c| {
+                let q = inv.transform_point(c.line.point);
+                let n = Pose2::new(0.0, 0.0, -believed.yaw).transform_point(c.line.normal);
+                (q, n, c.d)
+            })
+            .collect();
+        let s2 = self.params.waypoint.measurement_sigma.powi(2);
+        let before = self.pose.mean();
+        self.pose.reweight_log(|p| {
+            let x = p.compose(pending);
+            let (s, c) = x.yaw.sin_cos();
+            rel.iter()
+                .map(|(q, n, d)| {
+                    let qi = x.transform_point(*q);
+                    let ni = Point2::new(c * n.x - s * n.y, s * n.x + c * n.y);
+                    let r = ni.dot(w - qi) - d;
+                    -0.5 * r * r / s2
+                })
+                .sum()
+        });
+        let ess = self.pose.ess();
+        let out = self.pose.resample();
+        self.counters.injected += out.injected as u64;
+        let mut after = self.pose.mean();
+        if let Some(t) = m.free_direction() {
+            let drift = t.dot(after.position() - before.position());
+            self.pose.translate(t.scale(-drift));
+            after = self.pose.mean();
+        }
+        let shift = after.position() - before.position();
+        FeedbackReport {
+            shift,
+            distance: shift.norm(),
+            yaw_shift: normalize_angle(after.yaw - before.yaw),
+            ess_after_reweight: ess,
+        }
+    }
+}

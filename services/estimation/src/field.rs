@@ -1,0 +1,349 @@
+//! The LIDAR likelihood field (Thrun et al., Probabilistic Robotics, section
+//! 6.4, Table 6.3; AMCL's `likelihood_field` model), precomputed once per map.
+//!
+//! For every cell the Euclidean distance `z` to the nearest occupied cell is
+//! computed with the exact two-pass distance transform of Felzenszwalb &
+//! Huttenlocher (2012), saturated at `max_dist`, and stored as the hit term
+//! `z_hit * exp(-z^2 / (2 sigma_hit^2))` in a row-major `f32` grid with a
+//! one-cell border that holds the "outside the map" value (AMCL: an endpoint
+//! off the map is `max_dist` from everything). A beam end point then costs
+//! two multiply-adds, two truncations, two clamps and one load: clamping an
+//! out-of-range index onto the border cell replaces every bounds test.
+//!
+//! Per beam, AMCL's ad-hoc combination is used:
+//! `pz = hit(cell) + z_rand / range_max`, `p = 1 + sum pz^3`, and the particle
+//! weight is multiplied by `p`.
+
+use crate::params::LikelihoodParams;
+use mfnav_geom::{Pose2, Scan};
+use mfnav_world::{Cell, OccupancyGrid};
+
+/// Precomputed likelihood field of one map.
+#[derive(Debug, Clone)]
+pub struct LikelihoodField {
+    /// Padded width (map width + 2).
+    w: usize,
+    /// Padded height (map height + 2).
+    h: usize,
+    /// Hit term per padded cell, row-major, bottom row first.
+    hit: Vec<f32>,
+    /// Map origin x, metres.
+    ox: f64,
+    /// Map origin y, metres.
+    oy: f64,
+    /// Cell size, metres.
+    res: f64,
+    /// Distance field (saturated), metres, unpadded, for inspection.
+    dist: Vec<f32>,
+    map_w: usize,
+}
+
+/// The beams of one scan, preprocessed for [`LikelihoodField::weigh`]:
+/// end points in the sensor frame, in grid cells, for the selected valid
+/// beams, plus the constant `z_rand / range_max`.
+#[derive(Debug, Clone, Default)]
+pub struct BeamSet {
+    /// End point x in the sensor frame, cells.
+    lx: Vec<f32>,
+    /// End point y in the sensor frame, cells.
+    ly: Vec<f32>,
+    /// `z_rand / range_max`.
+    rand_term: f32,
+    /// Sensor mount pose on the robot.
+    mount: Pose2,
+    /// Cached beam directions (cos, sin) and the geometry they belong to.
+    dirs: Vec<(f32, f32)>,
+    dirs_key: (u32, u32, usize),
+}
+
+impl BeamSet {
+    /// Number of beams that will be evaluated.
+    pub fn len(&self) -> usize {
+        self.lx.len()
+    }
+    /// True when no beam is usable.
+    pub fn is_empty(&self) -> bool {
+        self.lx.is_empty()
+    }
+}
+
+impl LikelihoodField {
+    /// Precomputes the field for `map` (distance transform, hit term).
+    pub fn new(map: &OccupancyGrid, p: &LikelihoodParams) -> Self {
+        let (mw, mh) = (map.width, map.height);
+        let res = map.resolution;
+        let dist = distance_transform(map, p.max_dist);
+        let denom = 2.0 * p.sigma_hit * p.sigma_hit;
+        let hit_of = |z: f64| (p.z_hit * (-(z * z) / denom).exp()) as f32;
+        let outside = hit_of(p.max_dist);
+        let (w, h) = (mw + 2, mh + 2);
+        let mut hit = vec![outside; w * h];
+        for r in 0..mh {
+            for c in 0..mw {
+                hit[(r + 1) * w + c + 1] = hit_of(dist[r * mw + c] as f64);
+            }
+        }
+        Self {
+            w,
+            h,
+            hit,
+            ox: map.origin.x,
+            oy: map.origin.y,
+            res,
+            dist,
+            map_w: mw,
+        }
+    }
+
+    /// Saturated distance (metres) from cell `(col, row)` of the map to the
+    /// nearest occupied cell.
+    pub fn distance(&self, col: usize, row: usize) -> Option<f32> {
+        if col >= self.map_w {
+            return None;
+        }
+        self.dist.get(row * self.map_w + col).copied()
+    }
+
+    /// Selects and preprocesses the beams of `scan` into `beams` (reusing its
+    /// buffers): valid ranges only (NaN, infinite, out-of-range skipped),
+    /// evenly subsampled to `max_beams`. Trigonometry is done once per beam
+    /// geometry, never per particle.
+    pub fn prepare(&self, scan: &Scan, p: &LikelihoodParams, beams: &mut BeamSet) {
+        let n = scan.ranges.len();
+        let key = (scan.angle_min.to_bits(), scan.angle_increment.to_bits(), n);
+        if beams.dirs_key != key || beams.dirs.len() != n {
+            beams.dirs = (0..n)
+                .map(|i| {
+                    let (s, c) = scan.beam_angle(i).sin_cos();
+                    (c as f32, s as f32)
+                })
+                .collect();
+            beams.dirs_key = key;
+        }
+        let range_max = if p.max_range > 0.0 {
+            p.max_range.min(scan.range_max as f64)
+        } else {
+            scan.range_max as f64
+        };
+        beams.lx.clear();
+        beams.ly.clear();
+        beams.mount = scan.mount;
+        beams.rand_term = if range_max > 0.0 {
+            (p.z_rand / range_max) as f32
+        } else {
+            0.0
+        };
+        let valid: Vec<usize> = (0..n)
+            .filter(|&i| scan.valid_range(i).is_some_and(|r| r <= range_max))
+            .collect();
+        if valid.is_empty() || p.max_beams == 0 {
+            return;
+        }
+        let m = p.max_beams.min(valid.len());
+        let inv_res = (1.0 / self.res) as f32;
+        for k in 0..m {
+            // Evenly spread over the valid beams, first and last included.
+            let j = if m == 1 {
+                0
+            } else {
+                k * (valid.len() - 1) / (m - 1)
+            };
+            let i = valid[j];
+            let r = scan.ranges[i] * inv_res;
+            let (c, s) = beams.dirs[i];
+            beams.lx.push(r * c);
+            beams.ly.push(r * s);
+        }
+    }
+
+    /// AMCL's likelihood-field factor `1 + sum pz^3` of one robot pose.
+    #[inline]
+    pub fn weigh(&self, robot: Pose2, beams: &BeamSet) -> f64 {
+        let sensor = robot.compose(beams.mount);
+        let (s, c) = sensor.yaw.sin_cos();
+        let (s, c) = (s as f32, c as f32);
+        // Sensor position in padded grid coordinates.
+        let gx = ((sensor.x - self.ox) / self.res + 1.0) as f32;
+        let gy = ((sensor.y - self.oy) / self.res + 1.0) as f32;
+        let wmax = (self.w - 1) as i32;
+        let hmax = (self.h - 1) as i32;
+        let w = self.w;
+        let rt = beams.rand_term;
+        let hit = &self.hit[..];
+        let mut acc = 0.0f32;
+        for (&lx, &ly) in beams.lx.iter().zip(beams.ly.iter()) {
+            let ex = gx + c * lx - s * ly;
+            let ey = gy + s * lx + c * ly;
+            // Truncation maps (-1, 0) to 0, which is border; clamping maps
+            // everything outside onto the border, which holds the outside value.
+            let ix = (ex as i32).clamp(0, wmax) as usize;
+            let iy = (ey as i32).clamp(0, hmax) as usize;
+            let idx = iy * w + ix;
+            debug_assert!(idx < hit.len());
+            // SAFETY: ix <= w - 1 and iy <= h - 1 by the clamps, so
+            // idx <= (h - 1) * w + w - 1 = w * h - 1 < hit.len() (== w * h by
+            // construction in `new`).
+            let pz = unsafe { *hit.get_unchecked(idx) } + rt;
+            acc += pz * pz * pz;
+        }
+        1.0 + acc as f64
+    }
+}
+
+/// Exact Euclidean distance (metres) from every cell to the nearest occupied
+/// cell, saturated at `max_dist`: Felzenszwalb & Huttenlocher, "Distance
+/// Transforms of Sampled Functions" (2012), separable lower envelope of
+/// parabolas, first along columns then along rows.
+pub fn distance_transform(map: &OccupancyGrid, max_dist: f64) -> Vec<f32> {
+    let (w, h) = (map.width, map.height);
+    let big = 1e20f64;
+    let mut f: Vec<f64> = map
+        .cells
+        .iter()
+        .map(|c| if *c == Cell::Occupied { 0.0 } else { big })
+        .collect();
+    let n = w.max(h);
+    let mut buf_in = vec![0.0; n];
+    let mut buf_out = vec![0.0; n];
+    let mut v = vec![0usize; n];
+    let mut z = vec![0.0f64; n + 1];
+    // Columns.
+    for c in 0..w {
+        for r in 0..h {
+            buf_in[r] = f[r * w + c];
+        }
+        edt_1d(&buf_in[..h], &mut buf_out[..h], &mut v, &mut z);
+        for r in 0..h {
+            f[r * w + c] = buf_out[r];
+        }
+    }
+    // Rows.
+    for r in 0..h {
+        buf_in[..w].copy_from_slice(&f[r * w..(r + 1) * w]);
+        edt_1d(&buf_in[..w], &mut buf_out[..w], &mut v, &mut z);
+        f[r * w..(r + 1) * w].copy_from_slice(&buf_out[..w]);
+    }
+    f.iter()
+        .map(|d2| (d2.sqrt() * map.resolution).min(max_dist) as f32)
+        .collect()
+}
+
+/// One-dimensional squared distance transform of the sampled function `f`.
+fn edt_1d(f: &[f64], d: &mut [f64], v: &mut [usize], z: &mut [f64]) {
+    let n = f.len();
+    if n == 0 {
+        return;
+    }
+    let mut k = 0usize;
+    v[0] = 0;
+    z[0] = f64::NEG_INFINITY;
+    z[1] = f64::INFINITY;
+    for q in 1..n {
+        let fq = f[q] + (q * q) as f64;
+        let mut s;
+        loop {
+            let p = v[k];
+            s = (fq - (f[p] + (p * p) as f64)) / (2.0 * (q - p) as f64);
+            // z[0] is -inf, so this stops at k == 0 at the latest.
+            if s <= z[k] {
+                k -= 1;
+            } else {
+                break;
+            }
+        }
+        k += 1;
+        v[k] = q;
+        z[k] = s;
+        z[k + 1] = f64::INFINITY;
+    }
+    k = 0;
+    for (q, out) in d.iter_mut().enumerate() {
+        while z[k + 1] < q as f64 {
+            k += 1;
+        }
+        let p = v[k];
+        let dq = q as f64 - p as f64;
+        *out = dq * dq + f[p];
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use mfnav_geom::Point2;
+
+    fn brute(map: &OccupancyGrid, max: f64) -> Vec<f32> {
+        let occ: Vec<(usize, usize)> = (0..map.height)
+            .flat_map(|r| (0..map.width).map(move |c| (c, r)))
+            .filter(|&(c, r)| map.get(c, r) == Cell::Occupied)
+            .collect();
+        let mut out = vec![0.0; map.width * map.height];
+        for r in 0..map.height {
+            for c in 0..map.width {
+                let d2 = occ
+                    .iter()
+                    .map(|&(oc, or)| {
+                        let dx = oc as f64 - c as f64;
+                        let dy = or as f64 - r as f64;
+                        dx * dx + dy * dy
+                    })
+                    .fold(f64::INFINITY, f64::min);
+                out[r * map.width + c] = (d2.sqrt() * map.resolution).min(max) as f32;
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn distance_transform_matches_brute_force() {
+        let mut m = OccupancyGrid::new(23, 17, 0.1, Pose2::default(), Cell::Free);
+        for &(c, r) in &[(3, 4), (20, 1), (11, 11), (12, 11), (0, 16), (7, 9)] {
+            m.set(c, r, Cell::Occupied);
+        }
+        let a = distance_transform(&m, 5.0);
+        let b = brute(&m, 5.0);
+        for (x, y) in a.iter().zip(&b) {
+            assert!((x - y).abs() < 1e-5, "{x} vs {y}");
+        }
+        // Saturation.
+        let a = distance_transform(&m, 0.25);
+        assert!(a.iter().all(|v| *v <= 0.25 + 1e-6));
+    }
+
+    #[test]
+    fn empty_map_is_max_dist_everywhere() {
+        let m = OccupancyGrid::new(5, 4, 0.1, Pose2::default(), Cell::Free);
+        assert!(distance_transform(&m, 2.0).iter().all(|v| *v == 2.0));
+    }
+
+    #[test]
+    fn beam_on_wall_scores_higher_than_beam_off_wall() {
+        // Wall along x = 2.0.
+        let mut m = OccupancyGrid::new(80, 60, 0.05, Pose2::new(-1.0, -1.5, 0.0), Cell::Free);
+        for r in 0..60 {
+            let c = m.cell_of(Point2::new(2.0, 0.0)).unwrap().0;
+            m.set(c, r, Cell::Occupied);
+        }
+        let p = LikelihoodParams::default();
+        let f = LikelihoodField::new(&m, &p);
+        let scan = Scan {
+            angle_min: -0.2,
+            angle_increment: 0.1,
+            range_min: 0.1,
+            range_max: 10.0,
+            ranges: (0..5)
+                .map(|i| (2.0 / (-0.2f64 + 0.1 * i as f64).cos()) as f32 + 0.025)
+                .chain([f32::NAN, f32::INFINITY, 50.0])
+                .collect(),
+            ..Scan::default()
+        };
+        let mut b = BeamSet::default();
+        f.prepare(&scan, &p, &mut b);
+        assert_eq!(b.len(), 5);
+        let good = f.weigh(Pose2::default(), &b);
+        let bad = f.weigh(Pose2::new(0.5, 0.0, 0.0), &b);
+        let far = f.weigh(Pose2::new(500.0, 0.0, 0.0), &b);
+        assert!(good > bad && bad >= far, "{good} {bad} {far}");
+        assert!(far.is_finite() && far >= 1.0);
+    }
+}

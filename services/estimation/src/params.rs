@@ -1,0 +1,285 @@
+//! Configuration of the estimator, as read from the `[estimator]` TOML config.
+//!
+//! Every struct here is `#[serde(default, deny_unknown_fields)]`: a missing
+//! key takes the documented default (the `Default` impl), an unknown key is an
+//! error that names it. Defaults follow ROS AMCL where AMCL has the parameter.
+
+use serde::{Deserialize, Serialize};
+
+/// Which sensors correct the self-position particle filter.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Mode {
+    /// Odometry only (plus GNSS when enabled, plus the waypoint feedback when
+    /// `feedback = true`): the paper's experiment. Default.
+    #[default]
+    DeadReckoning,
+    /// LIDAR likelihood field against an occupancy grid map (AMCL's default
+    /// model), plus GNSS and waypoint feedback when enabled. Needs a map.
+    LidarMap,
+}
+
+/// Everything the [`Estimator`](crate::Estimator) is configured with.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct EstimatorParams {
+    /// `dead-reckoning` (default) or `lidar-map`.
+    pub mode: Mode,
+    /// Mutual feedback from the waypoint filter into the pose filter
+    /// (paper section 3.3). Default `true`. When `false` the waypoint filter
+    /// still runs (the corrected waypoint is still produced for steering and
+    /// switching) but the pose filter never hears from it.
+    pub feedback: bool,
+    /// The self-position particle filter.
+    pub pose: PoseFilterParams,
+    /// Odometry motion model, gating and plausibility checks.
+    pub motion: MotionParams,
+    /// LIDAR likelihood-field correction (used in `lidar-map` mode).
+    pub lidar: LikelihoodParams,
+    /// GNSS correction.
+    pub gnss: GnssParams,
+    /// Waypoint particle filter and its geometric measurement.
+    pub waypoint: WaypointParams,
+}
+
+impl Default for EstimatorParams {
+    fn default() -> Self {
+        Self {
+            mode: Mode::DeadReckoning,
+            feedback: true,
+            pose: PoseFilterParams::default(),
+            motion: MotionParams::default(),
+            lidar: LikelihoodParams::default(),
+            gnss: GnssParams::default(),
+            waypoint: WaypointParams::default(),
+        }
+    }
+}
+
+/// Particle set size, resampling and recovery of the self-position filter.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PoseFilterParams {
+    /// Number of particles when KLD adaptation is off, and the initial number
+    /// when it is on. Default 2000.
+    pub particles: usize,
+    /// Resample when the effective sample size `1 / sum(w^2)` falls below
+    /// this fraction of the particle count. Default 0.5.
+    pub resample_ess_ratio: f64,
+    /// KLD-adaptive particle count (Fox 2003). Default `false`.
+    pub kld: bool,
+    /// Lower bound of the KLD-adaptive count (AMCL `min_particles`). Default 500.
+    pub min_particles: usize,
+    /// Upper bound of the KLD-adaptive count (AMCL `max_particles`). Default 5000.
+    pub max_particles: usize,
+    /// KLD bound epsilon (AMCL `kld_err`). Default 0.01.
+    pub kld_err: f64,
+    /// Upper standard normal quantile used by the KLD bound (AMCL `kld_z`,
+    /// used directly as the quantile like AMCL does). Default 0.99.
+    pub kld_z: f64,
+    /// KLD histogram bin size in x and y, metres (AMCL: 0.5). Default 0.5.
+    pub kld_bin_xy: f64,
+    /// KLD histogram bin size in yaw, radians (AMCL: 10 deg). Default 0.1745.
+    pub kld_bin_yaw: f64,
+    /// Random-particle recovery (AMCL `recovery_alpha_slow`); 0 disables.
+    /// Needs a map (particles are injected over free space). Default 0.0.
+    pub alpha_slow: f64,
+    /// Random-particle recovery (AMCL `recovery_alpha_fast`); 0 disables.
+    /// Default 0.0.
+    pub alpha_fast: f64,
+}
+
+impl Default for PoseFilterParams {
+    fn default() -> Self {
+        Self {
+            particles: 2000,
+            resample_ess_ratio: 0.5,
+            kld: false,
+            min_particles: 500,
+            max_particles: 5000,
+            kld_err: 0.01,
+            kld_z: 0.99,
+            kld_bin_xy: 0.5,
+            kld_bin_yaw: 10f64.to_radians(),
+            alpha_slow: 0.0,
+            alpha_fast: 0.0,
+        }
+    }
+}
+
+/// Odometry motion model (Thrun et al., Probabilistic Robotics, Table 5.6,
+/// parameterised like AMCL's `diff` model) and the odometry checks.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct MotionParams {
+    /// Rotation noise from rotation (AMCL `odom_alpha1`). Default 0.005
+    /// (a fibre-optic gyro: heading drift is small).
+    pub alpha1: f64,
+    /// Rotation noise from translation, rad^2/m^2 (AMCL `odom_alpha2`).
+    /// Default 0.0005.
+    pub alpha2: f64,
+    /// Translation noise from translation (AMCL `odom_alpha3`). Default 0.02.
+    pub alpha3: f64,
+    /// Translation noise from rotation, m^2/rad^2 (AMCL `odom_alpha4`).
+    /// Default 0.005.
+    pub alpha4: f64,
+    /// Translation since the last filter update that triggers a motion
+    /// update (AMCL `update_min_d`), metres. Default 0.2.
+    pub update_min_d: f64,
+    /// Rotation since the last filter update that triggers a motion update
+    /// (AMCL `update_min_a`), radians. Default pi/6.
+    pub update_min_a: f64,
+    /// Fastest physically possible speed, m/s. An odometry step longer than
+    /// `max_speed * dt + jump_margin` is a kidnap. Default 2.0 (the paper's
+    /// wheelchair drives at most 1.1 m/s).
+    pub max_speed: f64,
+    /// Fastest physically possible yaw rate, rad/s. Default 4.0.
+    pub max_yaw_rate: f64,
+    /// Slack added to the allowed step (quantisation, timestamp jitter),
+    /// metres and radians. Default 0.05.
+    pub jump_margin: f64,
+    /// Standard deviation of the position spread added on a kidnap, metres.
+    /// Default 2.0.
+    pub kidnap_sigma_xy: f64,
+    /// Standard deviation of the yaw spread added on a kidnap, radians.
+    /// Default 0.5.
+    pub kidnap_sigma_yaw: f64,
+}
+
+impl Default for MotionParams {
+    fn default() -> Self {
+        Self {
+            alpha1: 0.005,
+            alpha2: 0.0005,
+            alpha3: 0.02,
+            alpha4: 0.005,
+            update_min_d: 0.2,
+            update_min_a: std::f64::consts::PI / 6.0,
+            max_speed: 2.0,
+            max_yaw_rate: 4.0,
+            jump_margin: 0.05,
+            kidnap_sigma_xy: 2.0,
+            kidnap_sigma_yaw: 0.5,
+        }
+    }
+}
+
+/// LIDAR likelihood-field model (Thrun et al. section 6.4; AMCL
+/// `likelihood_field`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct LikelihoodParams {
+    /// Weight of the Gaussian hit term (AMCL `laser_z_hit`). Default 0.95.
+    pub z_hit: f64,
+    /// Weight of the uniform random term (AMCL `laser_z_rand`). Default 0.05.
+    pub z_rand: f64,
+    /// Standard deviation of the hit term, metres (AMCL `laser_sigma_hit`).
+    /// Default 0.2.
+    pub sigma_hit: f64,
+    /// Distance at which the distance field saturates, metres (AMCL
+    /// `laser_likelihood_max_dist`). Default 2.0.
+    pub max_dist: f64,
+    /// Beams used per update, evenly spread over the valid beams (AMCL
+    /// `laser_max_beams`). Default 60.
+    pub max_beams: usize,
+    /// Longest range used, metres; 0 means the scan's `range_max`
+    /// (AMCL `laser_max_range`). Default 0.0.
+    pub max_range: f64,
+}
+
+impl Default for LikelihoodParams {
+    fn default() -> Self {
+        Self {
+            z_hit: 0.95,
+            z_rand: 0.05,
+            sigma_hit: 0.2,
+            max_dist: 2.0,
+            max_beams: 60,
+            max_range: 0.0,
+        }
+    }
+}
+
+/// GNSS fix correction.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct GnssParams {
+    /// Use GNSS fixes. Default `false`.
+    pub enabled: bool,
+    /// Squared Mahalanobis distance beyond which a fix is rejected as an
+    /// outlier (chi-square, 2 dof, 99.9 %). Default 13.8.
+    pub gate: f64,
+}
+
+impl Default for GnssParams {
+    fn default() -> Self {
+        Self {
+            enabled: false,
+            gate: 13.8,
+        }
+    }
+}
+
+/// Waypoint particle filter (paper eqs. 1-11) and the geometric measurement
+/// (paper section 3.2.2, Figs. 2 and 3).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct WaypointParams {
+    /// Particles of the waypoint filter. Default 500.
+    pub particles: usize,
+    /// Smallest standard deviation of the waypoint particle spread, metres
+    /// (the spread otherwise follows the self-position spread). Default 0.02.
+    pub min_sigma: f64,
+    /// Standard deviation of the measured position `D` along each
+    /// constrained direction (the measured PDF `A`, eq. 11), metres. Default 0.05.
+    pub measurement_sigma: f64,
+    /// Scan points farther than `d + search_margin` from the waypoint are not
+    /// considered wall points, metres. Default 1.5.
+    pub search_margin: f64,
+    /// The search radius grows by this many standard deviations of the
+    /// self-position (largest axis): the larger the pose error may be, the
+    /// farther from the waypoint the wall may appear. Default 3.0.
+    pub search_sigmas: f64,
+    /// Radius of the wall segment grown around the nearest point, metres.
+    /// Default 0.75.
+    pub segment_radius: f64,
+    /// Least number of points in a fitted wall segment. Default 6.
+    pub min_points: usize,
+    /// Least length of a fitted wall segment, metres. Default 0.3.
+    pub min_length: f64,
+    /// RANSAC inlier distance, metres. Default 0.05.
+    pub inlier_dist: f64,
+    /// Least inlier fraction for the segment to count as straight. Default 0.8.
+    pub min_inlier_ratio: f64,
+    /// Largest RMS residual of the least-squares refit, metres. Default 0.04.
+    pub max_rms: f64,
+    /// RANSAC iterations. Default 40.
+    pub ransac_iterations: usize,
+    /// Largest deviation from perpendicular of the two lines of a corner,
+    /// radians. Default 0.35 (20 deg).
+    pub corner_tolerance: f64,
+    /// No measurement while the believed robot is farther than this from the
+    /// waypoint, metres. Default 6.0.
+    pub max_robot_distance: f64,
+}
+
+impl Default for WaypointParams {
+    fn default() -> Self {
+        Self {
+            particles: 500,
+            min_sigma: 0.02,
+            measurement_sigma: 0.05,
+            search_margin: 1.5,
+            search_sigmas: 3.0,
+            segment_radius: 0.75,
+            min_points: 6,
+            min_length: 0.3,
+            inlier_dist: 0.05,
+            min_inlier_ratio: 0.8,
+            max_rms: 0.04,
+            ransac_iterations: 40,
+            corner_tolerance: 0.35,
+            max_robot_distance: 6.0,
+        }
+    }
+}
