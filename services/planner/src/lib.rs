@@ -51,6 +51,8 @@
 //!
 //! Pure library: no shared memory, no clock, no I/O.
 
+#![warn(missing_docs)]
+
 pub mod field;
 mod params;
 mod planner;

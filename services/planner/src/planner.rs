@@ -19,6 +19,9 @@ pub struct Goal {
 }
 
 /// Everything one planning cycle needs. Time comes only from the stamps.
+///
+/// The age of the pose and of the scan is `now_ns - stamp`; a stamp later
+/// than `now_ns` (clock skew between producers) counts as fresh.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PlanInput<'a> {
     /// Current time, nanoseconds (the clock the stamps are on).
