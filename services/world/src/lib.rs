@@ -7,12 +7,27 @@
 //!   constraint each one carries (the distance `d` to a wall, or `d_x`, `d_y`
 //!   to two walls of a corner).
 //!
-//! Pure library: no clock, no shared memory.
+//! - Files: [`load_map`] / [`save_map`] for ROS `map_server` maps (YAML plus
+//!   PGM), [`load_waypoints`] / [`save_waypoints_yaml`] for waypoint files
+//!   (YAML or CSV), with errors that name the file, line and field.
+//! - Geometry on the grid: [`OccupancyGrid::raycast`] (exact grid traversal,
+//!   used by the LIDAR simulator) and [`OccupancyGrid::distance_field`] (exact
+//!   Euclidean distance transform, used by likelihood-field models).
+//!
+//! Pure library: no clock, no shared memory; the only I/O is the explicit
+//! load and save functions.
 
 mod grid;
+mod map_io;
+mod waypoint_io;
 mod waypoints;
 
 pub use grid::{Cell, OccupancyGrid};
+pub use map_io::{MapError, load_map, save_map};
+pub use waypoint_io::{
+    INFER_SEARCH_RADIUS, WaypointError, infer_constraint, load_waypoints, save_waypoints_yaml,
+    waypoints_yaml_string,
+};
 pub use waypoints::{
     Constraint, DEFAULT_SWITCH_RADIUS, SequenceEvent, Sequencer, Waypoint, WaypointList,
 };
