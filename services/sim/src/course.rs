@@ -1,0 +1,430 @@
+//! Corridor worlds built around a waypoint course, and the paper's course.
+//!
+//! The FMT building of the paper is not published; only the waypoints
+//! (Table 1) and the rule that each lies `d = 1.0 m` from a wall are. So the
+//! world is modelled as corridors along the polyline start -> WP1 -> ... ->
+//! WP10 with right-angle turns:
+//!
+//! - At a turning waypoint the robot is in a corner: the wall ahead (the end
+//!   of the incoming corridor) and the wall on the outer side of the turn
+//!   are both `d` away (`d: [d, d]`). For a left turn the outer side is the
+//!   right-hand side of both adjacent corridors; for a right turn the left.
+//! - Each corridor side that is the outer side of a turn at either end lies
+//!   `d` from the path; the other side lies `width - d` from it, so straight
+//!   waypoints (WP5, WP6, WP9, WP10) see one wall at `d` and the other
+//!   farther away (no ambiguity for the wall measurement). A corridor between
+//!   a left and a right turn has both sides outer and is `2 d` wide.
+//! - The first corridor extends `start_clearance` behind the start, the last
+//!   `end_clearance` beyond the final waypoint. A closed course (last
+//!   waypoint = start) turns into the first corridor instead.
+//!
+//! Cells whose centre is inside a corridor rectangle are free, cells within
+//! `wall_thickness` of free space are occupied, the rest unknown. The grid
+//! origin is shifted (by less than a cell) so that as many walls as possible
+//! fall on cell boundaries; any wall is within half a cell of its design.
+
+use mfnav_geom::{Point2, Pose2};
+use mfnav_world::{Cell, Constraint, DEFAULT_SWITCH_RADIUS, OccupancyGrid, Waypoint, WaypointList};
+
+/// How a course world is built.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CourseParams {
+    /// Grid resolution, metres.
+    pub resolution: f64,
+    /// Width of corridors that are not squeezed between two turns, metres.
+    pub corridor_width: f64,
+    /// Distance of every waypoint from its wall(s), metres (the paper: 1.0).
+    pub wall_distance: f64,
+    /// Free space behind the start, metres.
+    pub start_clearance: f64,
+    /// Free space beyond the last waypoint of an open course, metres.
+    pub end_clearance: f64,
+    /// Thickness of the occupied walls, metres.
+    pub wall_thickness: f64,
+}
+
+impl Default for CourseParams {
+    fn default() -> Self {
+        Self {
+            resolution: 0.05,
+            corridor_width: 2.5,
+            wall_distance: 1.0,
+            start_clearance: 1.5,
+            end_clearance: 3.0,
+            wall_thickness: 0.3,
+        }
+    }
+}
+
+/// Why a course could not be built.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum CourseError {
+    /// A parameter is out of range.
+    #[error("bad course parameter {name} = {value}: {why}")]
+    BadParam {
+        /// The parameter.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+        /// What is required.
+        why: &'static str,
+    },
+    /// Two consecutive points coincide or a turn is not a right angle.
+    #[error("bad course geometry at point {index}: {why}")]
+    BadGeometry {
+        /// Index in the point list (0 = start).
+        index: usize,
+        /// What is wrong.
+        why: &'static str,
+    },
+}
+
+/// A generated world: map, waypoints and start pose.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Course {
+    /// The occupancy grid.
+    pub grid: OccupancyGrid,
+    /// The waypoints with their designed constraints.
+    pub waypoints: WaypointList,
+    /// The start pose (at the first point, facing the first waypoint).
+    pub start: Pose2,
+}
+
+/// The ten waypoints of the paper's Table 1 (map frame, metres).
+pub const PAPER_WAYPOINTS: [(f64, f64); 10] = [
+    (0.00, 7.53),
+    (-21.35, 7.53),
+    (-21.35, 11.53),
+    (-24.09, 11.53),
+    (-24.09, 19.53),
+    (-24.09, 34.53),
+    (-24.09, 59.53),
+    (-21.59, 59.53),
+    (-21.59, 62.53),
+    (-21.59, 67.53),
+];
+
+/// The paper's course with the default parameters: start at the origin
+/// facing +y, the ten waypoints of Table 1, 2.5 m corridors (2.0 m between
+/// opposite turns), 0.05 m cells.
+pub fn paper_course() -> (OccupancyGrid, WaypointList, Pose2) {
+    let c = paper_course_with(CourseParams::default())
+        .expect("the default parameters build the paper's course");
+    (c.grid, c.waypoints, c.start)
+}
+
+/// The paper's course with other parameters.
+pub fn paper_course_with(params: CourseParams) -> Result<Course, CourseError> {
+    let wps: Vec<Point2> = PAPER_WAYPOINTS
+        .iter()
+        .map(|&(x, y)| Point2::new(x, y))
+        .collect();
+    build_course(Point2::new(0.0, 0.0), &wps, false, params)
+}
+
+/// A small closed loop for tests: start at the origin facing +y, right
+/// turns at (0, 6), (8, 6), (8, 0), and the fourth waypoint back at the
+/// origin (all four corners, `d: [1, 1]`).
+pub fn test_loop_course(params: CourseParams) -> Result<Course, CourseError> {
+    let wps = [
+        Point2::new(0.0, 6.0),
+        Point2::new(8.0, 6.0),
+        Point2::new(8.0, 0.0),
+        Point2::new(0.0, 0.0),
+    ];
+    build_course(Point2::new(0.0, 0.0), &wps, true, params)
+}
+
+/// An oriented rectangle: along `u` from `-back` to `len + front` measured
+/// from `a`, across from `-right` to `left`.
+#[derive(Debug, Clone, Copy)]
+struct Rect {
+    a: Point2,
+    u: Point2,
+    len: f64,
+    back: f64,
+    front: f64,
+    left: f64,
+    right: f64,
+}
+
+impl Rect {
+    fn contains(&self, p: Point2) -> bool {
+        let v = p - self.a;
+        let s = v.dot(self.u);
+        let n = v.dot(self.u.perp());
+        s >= -self.back && s <= self.len + self.front && n >= -self.right && n <= self.left
+    }
+    fn corners(&self) -> [Point2; 4] {
+        let n = self.u.perp();
+        [
+            (-self.back, -self.right),
+            (-self.back, self.left),
+            (self.len + self.front, -self.right),
+            (self.len + self.front, self.left),
+        ]
+        .map(|(s, t)| self.a + self.u.scale(s) + n.scale(t))
+    }
+}
+
+/// Turn at a vertex from direction `u` to `v`: +1 left, -1 right.
+fn turn_sign(u: Point2, v: Point2, index: usize) -> Result<i8, CourseError> {
+    let c = u.cross(v);
+    if u.dot(v).abs() > 1e-6 {
+        return Err(CourseError::BadGeometry {
+            index,
+            why: "turns must be right angles (or straight: drop the point or mark it straight)",
+        });
+    }
+    Ok(if c > 0.0 { 1 } else { -1 })
+}
+
+/// Builds corridors along `start -> waypoints[0] -> ...` (see the module
+/// documentation). Collinear interior waypoints are straight (wall)
+/// waypoints; others must be right-angle turns. With `closed`, the last
+/// waypoint must equal `start` and the course turns there into the first
+/// corridor.
+pub fn build_course(
+    start: Point2,
+    waypoints: &[Point2],
+    closed: bool,
+    p: CourseParams,
+) -> Result<Course, CourseError> {
+    let bad = |name, value, why| Err(CourseError::BadParam { name, value, why });
+    if !(p.resolution.is_finite() && p.resolution > 0.0) {
+        return bad("resolution", p.resolution, "must be > 0");
+    }
+    if !(p.wall_distance.is_finite() && p.wall_distance > 0.0) {
+        return bad("wall_distance", p.wall_distance, "must be > 0");
+    }
+    if !(p.corridor_width.is_finite() && p.corridor_width >= 2.0 * p.wall_distance) {
+        return bad(
+            "corridor_width",
+            p.corridor_width,
+            "must be at least twice the wall distance",
+        );
+    }
+    for (name, v) in [
+        ("start_clearance", p.start_clearance),
+        ("end_clearance", p.end_clearance),
+        ("wall_thickness", p.wall_thickness),
+    ] {
+        if !(v.is_finite() && v > 0.0) {
+            return bad(name, v, "must be > 0");
+        }
+    }
+    if waypoints.is_empty() {
+        return Err(CourseError::BadGeometry {
+            index: 0,
+            why: "no waypoints",
+        });
+    }
+    let mut pts = vec![start];
+    pts.extend_from_slice(waypoints);
+    if closed && pts.last().is_some_and(|l| l.distance(start) > 1e-9) {
+        return Err(CourseError::BadGeometry {
+            index: pts.len() - 1,
+            why: "a closed course must end at the start",
+        });
+    }
+    let nseg = pts.len() - 1;
+    let mut dirs = Vec::with_capacity(nseg);
+    for i in 0..nseg {
+        let d = (pts[i + 1] - pts[i])
+            .normalized()
+            .ok_or(CourseError::BadGeometry {
+                index: i + 1,
+                why: "coincides with the previous point",
+            })?;
+        dirs.push(d);
+    }
+    // Turn at vertex i (1..=nseg-1 interior; 0 and nseg for closed courses):
+    // Some(+1) left, Some(-1) right, None straight or an open end.
+    let mut turns: Vec<Option<i8>> = vec![None; pts.len()];
+    for (i, turn) in turns.iter_mut().enumerate() {
+        let (u, v) = if i == 0 || i == nseg {
+            if !closed {
+                continue;
+            }
+            (dirs[nseg - 1], dirs[0])
+        } else {
+            (dirs[i - 1], dirs[i])
+        };
+        if u.cross(v).abs() < 1e-6 && u.dot(v) > 0.0 {
+            continue; // straight
+        }
+        *turn = Some(turn_sign(u, v, i)?);
+    }
+    let d = p.wall_distance;
+    let far = p.corridor_width - d;
+    let rects: Vec<Rect> = (0..nseg)
+        .map(|i| {
+            let (ta, tb) = (turns[i], turns[i + 1]);
+            // A left turn puts its outer wall on the right of both corridors.
+            let right_outer = ta == Some(1) || tb == Some(1);
+            let left_outer = ta == Some(-1) || tb == Some(-1);
+            Rect {
+                a: pts[i],
+                u: dirs[i],
+                len: pts[i].distance(pts[i + 1]),
+                back: if i == 0 && ta.is_none() {
+                    p.start_clearance
+                } else if ta.is_some() {
+                    d
+                } else {
+                    0.0
+                },
+                front: if i + 1 == nseg && tb.is_none() {
+                    p.end_clearance
+                } else if tb.is_some() {
+                    d
+                } else {
+                    0.0
+                },
+                left: if left_outer { d } else { far },
+                right: if right_outer { d } else { far },
+            }
+        })
+        .collect();
+    let grid = rasterize(&rects, p);
+    let wps = waypoints
+        .iter()
+        .enumerate()
+        .map(|(k, &w)| Waypoint {
+            position: w,
+            constraint: if turns[k + 1].is_some() {
+                Constraint::Corner { d_x: d, d_y: d }
+            } else {
+                Constraint::Wall { d }
+            },
+        })
+        .collect();
+    let start_pose = Pose2::new(start.x, start.y, dirs[0].y.atan2(dirs[0].x));
+    Ok(Course {
+        grid,
+        waypoints: WaypointList {
+            frame: "map".into(),
+            switch_radius: DEFAULT_SWITCH_RADIUS,
+            waypoints: wps,
+        },
+        start: start_pose,
+    })
+}
+
+/// Offset in `[0, res)` of the cell boundaries that puts as many of the
+/// coordinates `vals` as possible on a boundary (the smallest largest miss).
+fn best_offset(vals: &[f64], res: f64) -> f64 {
+    let mut best = (f64::INFINITY, 0.0);
+    for k in 0..100 {
+        let off = res * k as f64 / 100.0;
+        let worst = vals
+            .iter()
+            .map(|v| {
+                let r = (v - off).rem_euclid(res);
+                r.min(res - r)
+            })
+            .fold(0.0, f64::max);
+        if worst < best.0 - 1e-12 {
+            best = (worst, off);
+        }
+    }
+    best.1
+}
+
+fn rasterize(rects: &[Rect], p: CourseParams) -> OccupancyGrid {
+    let res = p.resolution;
+    let corners: Vec<Point2> = rects.iter().flat_map(|r| r.corners()).collect();
+    let xs: Vec<f64> = corners.iter().map(|c| c.x).collect();
+    let ys: Vec<f64> = corners.iter().map(|c| c.y).collect();
+    let margin = p.wall_thickness + 2.0 * res;
+    let (ox, oy) = (best_offset(&xs, res), best_offset(&ys, res));
+    let min_x = xs.iter().copied().fold(f64::INFINITY, f64::min) - margin;
+    let min_y = ys.iter().copied().fold(f64::INFINITY, f64::min) - margin;
+    let max_x = xs.iter().copied().fold(f64::NEG_INFINITY, f64::max) + margin;
+    let max_y = ys.iter().copied().fold(f64::NEG_INFINITY, f64::max) + margin;
+    let origin_x = ((min_x - ox) / res).floor() * res + ox;
+    let origin_y = ((min_y - oy) / res).floor() * res + oy;
+    let width = ((max_x - origin_x) / res).ceil() as usize;
+    let height = ((max_y - origin_y) / res).ceil() as usize;
+    let mut grid = OccupancyGrid::new(
+        width,
+        height,
+        res,
+        Pose2::new(origin_x, origin_y, 0.0),
+        Cell::Unknown,
+    );
+    let mut free = vec![false; width * height];
+    for r in 0..height {
+        for c in 0..width {
+            let q = grid.cell_center(c, r);
+            free[r * width + c] = rects.iter().any(|rect| rect.contains(q));
+        }
+    }
+    // Occupied: not free, within `k` cells (Chebyshev) of a free cell;
+    // separable dilation (rows, then columns).
+    let k = (p.wall_thickness / res).round().max(1.0) as usize;
+    let mut near_row = vec![false; width * height];
+    for r in 0..height {
+        let row = &free[r * width..(r + 1) * width];
+        for c in 0..width {
+            let lo = c.saturating_sub(k);
+            let hi = (c + k + 1).min(width);
+            near_row[r * width + c] = row[lo..hi].iter().any(|&f| f);
+        }
+    }
+    for c in 0..width {
+        for r in 0..height {
+            let i = r * width + c;
+            if free[i] {
+                grid.cells[i] = Cell::Free;
+                continue;
+            }
+            let lo = r.saturating_sub(k);
+            let hi = (r + k + 1).min(height);
+            if (lo..hi).any(|rr| near_row[rr * width + c]) {
+                grid.cells[i] = Cell::Occupied;
+            }
+        }
+    }
+    grid
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn paper_course_has_designed_constraints() {
+        let c = paper_course_with(CourseParams::default()).unwrap();
+        let kinds: Vec<bool> = c
+            .waypoints
+            .waypoints
+            .iter()
+            .map(|w| matches!(w.constraint, Constraint::Corner { .. }))
+            .collect();
+        assert_eq!(
+            kinds,
+            [
+                true, true, true, true, false, false, true, true, false, false
+            ]
+        );
+        assert!((c.start.yaw - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+        assert!(c.grid.is_free(Point2::new(0.0, 0.0)));
+    }
+
+    #[test]
+    fn rejects_bad_geometry_and_params() {
+        let p = CourseParams::default();
+        let diag = [Point2::new(0.0, 5.0), Point2::new(3.0, 9.0)];
+        assert!(matches!(
+            build_course(Point2::new(0.0, 0.0), &diag, false, p),
+            Err(CourseError::BadGeometry { index: 1, .. })
+        ));
+        let narrow = CourseParams {
+            corridor_width: 1.5,
+            ..p
+        };
+        assert!(paper_course_with(narrow).is_err());
+        assert!(build_course(Point2::new(0.0, 0.0), &[], false, p).is_err());
+    }
+}

@@ -1,0 +1,369 @@
+//! The whole simulated robot: true motion, odometry, LIDAR, pedestrians, clock.
+
+use crate::lidar::{Lidar, LidarProfile};
+use crate::odometry::{NoiseProfile, Odometry};
+use crate::pedestrians::Pedestrian;
+use crate::robot::{RobotParams, integrate};
+use mfnav_geom::{OdomSample, Pose2, Scan, Twist};
+use mfnav_world::OccupancyGrid;
+use rand::SeedableRng;
+use rand::rngs::Xoshiro256PlusPlus;
+use serde::{Deserialize, Serialize};
+
+/// Everything that configures a [`Simulation`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SimParams {
+    /// The robot.
+    pub robot: RobotParams,
+    /// The scanner; its `scan_hz` sets the period of [`Simulation::advance`].
+    pub lidar: LidarProfile,
+    /// The dead-reckoning error model.
+    pub noise: NoiseProfile,
+    /// Odometry rate, Hz (physics runs at this rate too).
+    pub odom_hz: f64,
+    /// Moving obstacles.
+    pub pedestrians: Vec<Pedestrian>,
+}
+
+impl Default for SimParams {
+    fn default() -> Self {
+        Self {
+            robot: RobotParams::default(),
+            lidar: LidarProfile::utm_30lx(),
+            noise: NoiseProfile::paper(),
+            odom_hz: 50.0,
+            pedestrians: Vec::new(),
+        }
+    }
+}
+
+/// Whether the run can go on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum SimStatus {
+    /// Nothing happened.
+    Running,
+    /// The footprint touched an occupied cell; the robot stopped there.
+    Collision,
+    /// The robot's position left the map; the robot stopped there.
+    LeftMap,
+}
+
+/// What one scan period produced.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Tick {
+    /// Sim time at the end of the period (the scan's stamp), ns.
+    pub stamp_ns: u64,
+    /// Odometry samples produced during the period, in time order.
+    pub odom: Vec<OdomSample>,
+    /// The scan taken at `stamp_ns`.
+    pub scan: Scan,
+    /// True pose of `base_link` in `map` at `stamp_ns`.
+    pub truth: Pose2,
+    /// Run status after the period.
+    pub status: SimStatus,
+}
+
+/// Why a simulation could not be built.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SimError {
+    /// A rate is not finite and positive.
+    #[error("{what} must be finite and > 0, got {value}")]
+    BadRate {
+        /// Which rate.
+        what: &'static str,
+        /// The value.
+        value: f64,
+    },
+    /// The start pose is not finite.
+    #[error("start pose is not finite: {0:?}")]
+    BadStart(Pose2),
+}
+
+/// A deterministic (per seed) simulation of the robot in a static grid with
+/// optional pedestrians. Time only moves in [`Simulation::advance`].
+#[derive(Debug, Clone)]
+pub struct Simulation {
+    params: SimParams,
+    grid: OccupancyGrid,
+    lidar: Lidar,
+    rng: Xoshiro256PlusPlus,
+    odometry: Odometry,
+    truth: Pose2,
+    velocity: Twist,
+    status: SimStatus,
+    clock_ns: u64,
+    odom_count: u64,
+    scan_count: u64,
+}
+
+fn period_ns(hz: f64, k: u64) -> u64 {
+    (k as f64 * 1e9 / hz).round() as u64
+}
+
+impl Simulation {
+    /// A simulation at `start` (map frame; the odom frame coincides with the
+    /// map at t = 0) with systematic odometry errors drawn from `seed`.
+    pub fn new(
+        params: SimParams,
+        grid: OccupancyGrid,
+        start: Pose2,
+        seed: u64,
+    ) -> Result<Self, SimError> {
+        for (what, value) in [
+            ("odom_hz", params.odom_hz),
+            ("lidar.scan_hz", params.lidar.scan_hz),
+        ] {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(SimError::BadRate { what, value });
+            }
+        }
+        if !start.is_finite() {
+            return Err(SimError::BadStart(start));
+        }
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+        let odometry = Odometry::new(params.noise, params.robot.track_width, start, &mut rng);
+        let lidar = Lidar::new(params.lidar.clone());
+        let mut sim = Self {
+            params,
+            grid,
+            lidar,
+            rng,
+            odometry,
+            truth: start.normalized(),
+            velocity: Twist::ZERO,
+            status: SimStatus::Running,
+            clock_ns: 0,
+            odom_count: 0,
+            scan_count: 0,
+        };
+        sim.check_status();
+        Ok(sim)
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &SimParams {
+        &self.params
+    }
+    /// The map.
+    pub fn grid(&self) -> &OccupancyGrid {
+        &self.grid
+    }
+    /// The true pose now.
+    pub fn truth(&self) -> Pose2 {
+        self.truth
+    }
+    /// The dead-reckoned pose in `odom` now.
+    pub fn odom_pose(&self) -> Pose2 {
+        self.odometry.pose()
+    }
+    /// The odometry integrator (for its drawn systematic errors).
+    pub fn odometry(&self) -> &Odometry {
+        &self.odometry
+    }
+    /// The velocity the robot actually has (after limits).
+    pub fn velocity(&self) -> Twist {
+        self.velocity
+    }
+    /// The run status.
+    pub fn status(&self) -> SimStatus {
+        self.status
+    }
+    /// Sim time, ns.
+    pub fn clock_ns(&self) -> u64 {
+        self.clock_ns
+    }
+
+    fn check_status(&mut self) {
+        if self.status != SimStatus::Running {
+            return;
+        }
+        if self.grid.cell_of(self.truth.position()).is_none() {
+            self.status = SimStatus::LeftMap;
+        } else if self.params.robot.collides(&self.grid, self.truth) {
+            self.status = SimStatus::Collision;
+        }
+    }
+
+    /// Moves the physics from the current clock to `t_ns` under `cmd`.
+    fn physics_to(&mut self, cmd: Twist, t_ns: u64) {
+        if t_ns <= self.clock_ns {
+            return;
+        }
+        let dt = (t_ns - self.clock_ns) as f64 * 1e-9;
+        self.clock_ns = t_ns;
+        if self.status != SimStatus::Running {
+            self.velocity = Twist::ZERO;
+            return;
+        }
+        let v = self.params.robot.limit(cmd, self.velocity, dt);
+        let next = integrate(self.truth, v, dt);
+        let ds = v.linear * dt;
+        let dth = v.angular * dt;
+        self.odometry.step(ds, dth, dt, &mut self.rng);
+        self.truth = next;
+        self.velocity = v;
+        self.check_status();
+        if self.status != SimStatus::Running {
+            self.velocity = Twist::ZERO;
+        }
+    }
+
+    /// The odometry reading now (`seq` counts the samples produced so far).
+    pub fn odom_sample(&self) -> OdomSample {
+        OdomSample {
+            seq: self.odom_count,
+            stamp_ns: self.clock_ns,
+            pose: self.odometry.pose(),
+            linear: self.velocity.linear,
+            angular: self.velocity.angular,
+        }
+    }
+
+    /// A scan at the current time and pose (does not advance the clock). Its
+    /// `seq` is the number of periods advanced so far (0 before the first
+    /// [`Simulation::advance`]), so tick `k` carries scan `k`.
+    pub fn scan_now(&mut self) -> Scan {
+        let t = self.clock_ns as f64 * 1e-9;
+        let sensor = self.truth.compose(self.params.lidar.mount);
+        let mut scan = self.lidar.scan_with_walkers(
+            &self.grid,
+            sensor,
+            &mut self.rng,
+            &self.params.pedestrians,
+            t,
+        );
+        scan.seq = self.scan_count;
+        scan.stamp_ns = self.clock_ns;
+        scan
+    }
+
+    /// Advances one scan period (`1 / lidar.scan_hz`) holding `cmd`: physics
+    /// runs in sub-steps that end at every odometry sample time
+    /// (`k / odom_hz`) and at the scan time; the odometry samples produced
+    /// in the period and the scan at its end are returned.
+    pub fn advance(&mut self, cmd: Twist) -> Tick {
+        self.scan_count += 1;
+        let end = period_ns(self.params.lidar.scan_hz, self.scan_count);
+        let mut odom = Vec::new();
+        loop {
+            let next_odom = period_ns(self.params.odom_hz, self.odom_count + 1);
+            if next_odom > end {
+                break;
+            }
+            self.physics_to(cmd, next_odom);
+            odom.push(self.odom_sample());
+            self.odom_count += 1;
+        }
+        self.physics_to(cmd, end);
+        let scan = self.scan_now();
+        Tick {
+            stamp_ns: self.clock_ns,
+            odom,
+            scan,
+            truth: self.truth,
+            status: self.status,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use mfnav_world::Cell;
+
+    fn open_grid() -> OccupancyGrid {
+        OccupancyGrid::new(400, 400, 0.05, Pose2::new(-10.0, -10.0, 0.0), Cell::Free)
+    }
+
+    #[test]
+    fn ticks_carry_odom_samples_at_their_own_rate() {
+        let mut sim =
+            Simulation::new(SimParams::default(), open_grid(), Pose2::default(), 1).unwrap();
+        let mut all = Vec::new();
+        for k in 1..=8u64 {
+            let t = sim.advance(Twist::new(0.5, 0.0));
+            assert_eq!(t.stamp_ns, k * 25_000_000);
+            assert_eq!(t.scan.stamp_ns, t.stamp_ns);
+            assert!(t.odom.iter().all(|o| o.stamp_ns <= t.stamp_ns));
+            all.extend(t.odom);
+        }
+        // 200 ms at 50 Hz: ten samples at 20, 40, ..., 200 ms.
+        assert_eq!(all.len(), 10);
+        for (i, o) in all.iter().enumerate() {
+            assert_eq!(o.stamp_ns, (i as u64 + 1) * 20_000_000);
+            assert_eq!(o.seq, i as u64);
+        }
+    }
+
+    #[test]
+    fn ideal_noise_odometry_equals_truth_and_runs_are_deterministic() {
+        let params = SimParams {
+            noise: NoiseProfile::default(),
+            ..SimParams::default()
+        };
+        let start = Pose2::new(1.0, 2.0, 0.3);
+        let mut sim = Simulation::new(params, open_grid(), start, 5).unwrap();
+        assert_eq!(sim.odom_pose(), sim.truth());
+        for _ in 0..40 {
+            sim.advance(Twist::new(1.0, 0.3));
+        }
+        let (a, b) = (sim.odom_pose(), sim.truth());
+        assert!((a.x - b.x).abs() < 1e-9 && (a.y - b.y).abs() < 1e-9);
+        let run = |seed| {
+            let mut s = Simulation::new(SimParams::default(), open_grid(), start, seed).unwrap();
+            (0..40)
+                .map(|_| s.advance(Twist::new(1.0, 0.2)))
+                .last()
+                .unwrap()
+        };
+        assert_eq!(run(7), run(7));
+        assert_ne!(run(7).odom, run(8).odom);
+    }
+
+    #[test]
+    fn collision_and_leaving_the_map_stop_the_run() {
+        let mut g = open_grid();
+        for r in 0..400 {
+            g.set(260, r, Cell::Occupied); // wall at x = 3.0
+        }
+        let mut sim = Simulation::new(SimParams::default(), g, Pose2::default(), 1).unwrap();
+        let mut last = None;
+        for _ in 0..400 {
+            let t = sim.advance(Twist::new(1.1, 0.0));
+            if t.status != SimStatus::Running {
+                last = Some(t);
+                break;
+            }
+        }
+        let t = last.expect("must collide");
+        assert_eq!(t.status, SimStatus::Collision);
+        assert!(t.truth.x > 2.3 && t.truth.x < 2.5, "{:?}", t.truth);
+        let x = t.truth.x;
+        let t = sim.advance(Twist::new(1.1, 0.0));
+        assert_eq!(t.truth.x, x);
+        assert_eq!(t.status, SimStatus::Collision);
+
+        let mut sim = Simulation::new(
+            SimParams::default(),
+            open_grid(),
+            Pose2::new(9.0, 0.0, 0.0),
+            1,
+        )
+        .unwrap();
+        let st = (0..200)
+            .map(|_| sim.advance(Twist::new(1.1, 0.0)).status)
+            .last()
+            .unwrap();
+        assert_eq!(st, SimStatus::LeftMap);
+    }
+
+    #[test]
+    fn bad_rates_are_errors() {
+        let p = SimParams {
+            odom_hz: 0.0,
+            ..SimParams::default()
+        };
+        assert!(Simulation::new(p, open_grid(), Pose2::default(), 1).is_err());
+    }
+}
