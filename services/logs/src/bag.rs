@@ -346,7 +346,10 @@ fn parse_connection(rec: &Record<'_>) -> Result<Connection, (usize, String)> {
 }
 
 /// Parses a sequence of `len: u32, name=value` fields filling all of `buf`.
-fn parse_fields(buf: &[u8]) -> Result<Vec<(&[u8], &[u8])>, (usize, String)> {
+/// `name=value` fields of a record header or connection header.
+type Fields<'a> = Vec<(&'a [u8], &'a [u8])>;
+
+fn parse_fields(buf: &[u8]) -> Result<Fields<'_>, (usize, String)> {
     let mut out = Vec::new();
     let mut q = 0;
     while q < buf.len() {
@@ -596,7 +599,8 @@ impl Bag {
             what,
         };
         let limit = c.size as u64 + 1;
-        let mut out = Vec::with_capacity(c.size as usize);
+        // Trust the announced size only as far as the data could plausibly expand.
+        let mut out = Vec::with_capacity((c.size as usize).min(raw.len().saturating_mul(16)));
         match c.compression {
             Compression::None => out.extend_from_slice(raw),
             Compression::Bz2 => {

@@ -341,7 +341,7 @@ pub fn parse_seconds_ns(s: &str) -> Option<u64> {
         return secs.checked_mul(1_000_000_000)?.checked_add(ns);
     }
     let v: f64 = s.parse().ok()?;
-    (v.is_finite() && v >= 0.0 && v < 1.8e10).then(|| (v * 1e9).round() as u64)
+    (0.0..1.8e10).contains(&v).then(|| (v * 1e9).round() as u64)
 }
 
 struct LineParser<'a> {
