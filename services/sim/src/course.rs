@@ -260,9 +260,20 @@ pub fn build_course(
     let rects: Vec<Rect> = (0..nseg)
         .map(|i| {
             let (ta, tb) = (turns[i], turns[i + 1]);
+            // The turns that bound the straight run this segment belongs to
+            // (straight waypoints do not change the corridor).
+            let mut a = i;
+            while a > 0 && turns[a].is_none() {
+                a -= 1;
+            }
+            let mut b = i + 1;
+            while b < nseg && turns[b].is_none() {
+                b += 1;
+            }
+            let (ra, rb) = (turns[a], turns[b]);
             // A left turn puts its outer wall on the right of both corridors.
-            let right_outer = ta == Some(1) || tb == Some(1);
-            let left_outer = ta == Some(-1) || tb == Some(-1);
+            let right_outer = ra == Some(1) || rb == Some(1);
+            let left_outer = ra == Some(-1) || rb == Some(-1);
             Rect {
                 a: pts[i],
                 u: dirs[i],
@@ -342,8 +353,10 @@ fn rasterize(rects: &[Rect], p: CourseParams) -> OccupancyGrid {
     let min_y = ys.iter().copied().fold(f64::INFINITY, f64::min) - margin;
     let max_x = xs.iter().copied().fold(f64::NEG_INFINITY, f64::max) + margin;
     let max_y = ys.iter().copied().fold(f64::NEG_INFINITY, f64::max) + margin;
-    let origin_x = ((min_x - ox) / res).floor() * res + ox;
-    let origin_y = ((min_y - oy) / res).floor() * res + oy;
+    // Rounded to a micrometre so the saved YAML stays readable.
+    let round = |v: f64| (v * 1e6).round() / 1e6;
+    let origin_x = round(((min_x - ox) / res).floor() * res + ox);
+    let origin_y = round(((min_y - oy) / res).floor() * res + oy);
     let width = ((max_x - origin_x) / res).ceil() as usize;
     let height = ((max_y - origin_y) / res).ceil() as usize;
     let mut grid = OccupancyGrid::new(
