@@ -193,4 +193,37 @@ mod tests {
         assert!(s.starts_with("b.bag: chunk at byte 4117"), "{s}");
         assert!(s.contains("/scan, sensor_msgs/LaserScan"), "{s}");
     }
+
+    /// The MIT CSAIL bag re-packed with every chunk compression reads the same.
+    #[test]
+    fn the_real_mit_bag_repacked_as_none_and_lz4_reads_the_same() {
+        let path = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+            .join("../../../shared/datasets/radish/mit-csail.bag");
+        let path = std::env::var_os("MFNAV_RADISH")
+            .map_or(path, |d| std::path::PathBuf::from(d).join("mit-csail.bag"));
+        let bag = Bag::open(&path).unwrap();
+        let original = bag_to_log(&bag, &BagReadOptions::default()).unwrap();
+        let mut ids: Vec<u32> = bag.connections().keys().copied().collect();
+        ids.sort();
+        let conns: Vec<(&str, &str)> = ids
+            .iter()
+            .map(|id| {
+                let c = bag.connection(*id).unwrap();
+                (c.topic.as_str(), c.msg_type.as_str())
+            })
+            .collect();
+        assert_eq!(ids, (0..ids.len() as u32).collect::<Vec<_>>());
+        let msgs: Vec<(u32, u64, Vec<u8>)> = bag
+            .messages()
+            .map(|m| m.map(|m| (m.conn, m.time_ns, m.data)))
+            .collect::<Result<_, _>>()
+            .unwrap();
+        for c in [Compression::None, Compression::Lz4] {
+            let bytes = writer::write_bag(&conns, &msgs, c, 1000);
+            let repacked = Bag::from_bytes("repacked.bag", bytes).unwrap();
+            assert!(repacked.chunks().iter().all(|k| k.compression == c));
+            let log = bag_to_log(&repacked, &BagReadOptions::default()).unwrap();
+            assert_eq!(log, original, "{c:?}");
+        }
+    }
 }

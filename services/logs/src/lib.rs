@@ -18,7 +18,8 @@
 //!   its relative pose error metric (Kümmerle et al. 2009).
 //! - [`mapping`]: log-odds occupancy grid mapping by ray casting from scans
 //!   with known poses, and matching corrected CARMEN scans to raw ones by
-//!   their range readings.
+//!   their range readings; [`mapping::build_and_save_map`] writes the map
+//!   in the map_server format.
 //!
 //! Every reader checks its input and reports a bad file as an error naming
 //! the file and the byte offset (bags) or the line and field (text logs);
@@ -62,8 +63,8 @@
 //! so owning it costs a few hundred lines. Decompression uses pure-Rust
 //! crates: `bzip2` 0.6 (on `libbz2-rs-sys`) for bz2 chunks, `lz4_flex` (frame
 //! format) for lz4 chunks, and `flate2` for gzip-compressed CARMEN logs.
-//! Occupancy grids are `mfnav_world::OccupancyGrid`; writing them in the
-//! map_server format is left to `mfnav-world`.
+//! Occupancy grids are `mfnav_world::OccupancyGrid`, written in the
+//! map_server format by `mfnav_world::save_map` ([`mapping::build_and_save_map`]).
 
 #![warn(missing_docs)]
 

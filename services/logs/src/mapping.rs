@@ -276,6 +276,33 @@ where
     Ok(grid)
 }
 
+/// Why [`build_and_save_map`] failed.
+#[derive(Debug, thiserror::Error)]
+pub enum MapSaveError {
+    /// The map could not be built.
+    #[error(transparent)]
+    Build(#[from] MapBuildError),
+    /// The map could not be written.
+    #[error(transparent)]
+    Save(#[from] mfnav_world::MapError),
+}
+
+/// [`build_map`], then [`mfnav_world::save_map`]: writes `yaml_path` and the
+/// PGM image beside it in the ROS map_server format, and returns the grid.
+pub fn build_and_save_map<'a, I>(
+    scans: I,
+    resolution: f64,
+    params: &MapParams,
+    yaml_path: impl AsRef<std::path::Path>,
+) -> Result<OccupancyGrid, MapSaveError>
+where
+    I: IntoIterator<Item = (Pose2, &'a Scan)>,
+{
+    let grid = build_map(scans, resolution, params)?;
+    mfnav_world::save_map(&grid, yaml_path)?;
+    Ok(grid)
+}
+
 /// Visits the cells the segment `from -> to` crosses, in order, except the
 /// cell containing `to`, which is returned (Amanatides-Woo traversal). Both
 /// ends must lie inside the grid.

@@ -211,3 +211,43 @@ fn the_corrected_mit_log_makes_a_map() {
         cor.lasers.len()
     );
 }
+
+#[test]
+fn the_corrected_intel_log_makes_a_map_that_saves_and_loads() {
+    let cor = read_carmen(radish("intel-corrected.log.gz"), CarmenParams::default()).unwrap();
+    let dir = std::env::temp_dir().join(format!("mfnav-logs-map-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let yaml = dir.join("intel.yaml");
+    let t = Instant::now();
+    let grid = mfnav_logs::mapping::build_and_save_map(
+        cor.lasers.iter().map(|l| (l.robot_pose(), &l.scan)),
+        0.05,
+        &MapParams::default(),
+        &yaml,
+    )
+    .unwrap();
+    eprintln!(
+        "Intel map {} x {} built and saved in {:?}",
+        grid.width,
+        grid.height,
+        t.elapsed()
+    );
+    let loaded = mfnav_world::load_map(&yaml).unwrap();
+    assert_eq!((loaded.width, loaded.height), (grid.width, grid.height));
+    assert_eq!(loaded.cells, grid.cells);
+    assert!((loaded.origin.x - grid.origin.x).abs() < 1e-9);
+    let on_free = cor
+        .lasers
+        .iter()
+        .filter(|l| grid.is_free(l.robot_pose().position()))
+        .count();
+    assert!(
+        on_free * 100 >= cor.lasers.len() * 98,
+        "{on_free} of {}",
+        cor.lasers.len()
+    );
+    if let Some(keep) = std::env::var_os("MFNAV_KEEP_MAP") {
+        std::fs::copy(dir.join("intel.pgm"), keep).unwrap();
+    }
+    std::fs::remove_dir_all(dir).ok();
+}
