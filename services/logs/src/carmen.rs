@@ -13,6 +13,10 @@
 //!     ipc_timestamp ipc_hostname logger_timestamp
 //! ```
 //!
+//! `ROBOTLASER1` lines in the older layout without `num_remissions`,
+//! `[remission_values]` and `turn_axis` (as in logs written before CARMEN
+//! logged remissions) are recognised by their field count and read too.
+//!
 //! `FLASER` carries no geometry: like the Radish logs it is taken as starting
 //! at -90 degrees and covering 180 degrees, so beam `i` of `n` is at
 //! `-pi/2 + i * pi / (n - 1)`. Lines starting with `#` are comments; every
@@ -507,26 +511,40 @@ fn parse_robotlaser1(p: &LineParser<'_>, seq: u64) -> Result<CarmenLaser, Carmen
     let _remission_mode = p.f64(7, "remission_mode")?;
     let n = p.count(8, "num_readings")?;
     let ranges = p.ranges(9, n, "range reading")?;
+    // The older header (CARMEN before remissions) has neither
+    // `num_remissions` nor `turn_axis`: n + 22 fields instead of n + m + 24.
+    let short = p.fields.len() == n + 22;
     let k = 9 + n;
-    let m = p.count(k, "num_remissions")?;
-    let intensities = p.ranges(k + 1, m, "remission value")?;
-    let k = k + 1 + m;
+    let (intensities, k) = if short {
+        (Vec::new(), k)
+    } else {
+        let m = p.count(k, "num_remissions")?;
+        (p.ranges(k + 1, m, "remission value")?, k + 1 + m)
+    };
     let pose = p.pose(k, "laser pose")?;
     let odom_pose = p.pose(k + 3, "robot pose")?;
-    for (i, name) in [
-        "laser_tv",
-        "laser_rv",
-        "forward_safety_dist",
-        "side_safety_dist",
-        "turn_axis",
-    ]
-    .iter()
-    .enumerate()
-    {
+    let names: &[&str] = if short {
+        &[
+            "laser_tv",
+            "laser_rv",
+            "forward_safety_dist",
+            "side_safety_dist",
+        ]
+    } else {
+        &[
+            "laser_tv",
+            "laser_rv",
+            "forward_safety_dist",
+            "side_safety_dist",
+            "turn_axis",
+        ]
+    };
+    for (i, name) in names.iter().enumerate() {
         p.f64(k + 6 + i, name)?;
     }
-    let stamp_ns = p.stamp(k + 11)?;
-    p.exact(k + 14)?;
+    let k = k + 6 + names.len();
+    let stamp_ns = p.stamp(k)?;
+    p.exact(k + 3)?;
     Ok(CarmenLaser {
         line: p.line,
         message: LaserMessage::RobotLaser1,
@@ -591,6 +609,25 @@ mod tests {
             "laser 1 m ahead of the robot"
         );
         assert!((r.robot_pose().x - 0.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn robotlaser1_without_remissions_and_turn_axis() {
+        let log = read(
+            "ROBOTLASER1 0 -1.5 3.0 1.0 50 0.01 0 4 1 2 3 4 1 0 0 0 0 0 0 0 0.5 0.2 7.5 host 7.5\n",
+        )
+        .unwrap();
+        let r = &log.lasers[0];
+        assert_eq!(r.scan.ranges, vec![1.0, 2.0, 3.0, 4.0]);
+        assert!(r.scan.intensities.is_empty());
+        assert_eq!(r.scan.stamp_ns, 7_500_000_000);
+        assert_eq!(r.pose, Pose2::new(1.0, 0.0, 0.0));
+        // One field short of either layout is an error naming the field.
+        let e = read(
+            "ROBOTLASER1 0 -1.5 3.0 1.0 50 0.01 0 4 1 2 3 4 1 0 0 0 0 0 0 0 0.5 0.2 7.5 host\n",
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("line 1, field"), "{e}");
     }
 
     #[test]
