@@ -67,6 +67,7 @@
 //! map_server format by `mfnav_world::save_map` ([`mapping::build_and_save_map`]).
 
 #![warn(missing_docs)]
+#![forbid(unsafe_code)]
 
 pub mod bag;
 pub mod bag_log;

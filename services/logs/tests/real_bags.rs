@@ -174,3 +174,34 @@ fn bag_from_memory_matches_bag_from_file() {
     let b = read_bag(radish("mit-csail.bag"), &BagReadOptions::default()).unwrap();
     assert_eq!(a, b);
 }
+
+#[test]
+fn bytes_flipped_anywhere_in_the_real_bag_never_panic() {
+    let full = std::fs::read(radish("mit-csail.bag")).unwrap();
+    let mut x: u64 = 0x9e37_79b9_7f4a_7c15;
+    let (mut ok, mut failed) = (0, 0);
+    for k in 0..40 {
+        // A deterministic spread of positions: the first 40 kB (header and
+        // first chunks) half the time, anywhere otherwise.
+        x = x
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        let span = if k % 2 == 0 { 40_000 } else { full.len() };
+        let at = (x >> 33) as usize % span;
+        let mut b = full.clone();
+        b[at] ^= 1 << (k % 8);
+        match Bag::from_bytes("flip.bag", b)
+            .and_then(|bag| bag_to_log(&bag, &BagReadOptions::default()))
+        {
+            Ok(_) => ok += 1,
+            Err(e) => {
+                assert!(e.to_string().contains("byte "), "{e}");
+                failed += 1;
+            }
+        }
+    }
+    eprintln!(
+        "40 single-bit flips: {failed} detected, {ok} read (flips in message payloads or definitions)"
+    );
+    assert!(failed > 0);
+}
