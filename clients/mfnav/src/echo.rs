@@ -1,0 +1,192 @@
+//! `mfnav echo TOPIC`: typed printing of a topic.
+
+use anyhow::{Context, bail};
+use ipc_types::*;
+use mfnav_plumbing::{Control, LoopEvent, Stack, Subscriber, WaitLoop};
+use serde_json::{Value, json};
+
+/// Arguments of `mfnav echo`.
+#[derive(clap::Args)]
+pub struct EchoArgs {
+    /// Topic: scan, odom, gnss, pose, waypoints, particles, cmd_vel, nav_status, ground_truth.
+    topic: String,
+    /// Namespace of the stack.
+    #[arg(long, default_value = DEFAULT_NAMESPACE)]
+    namespace: String,
+    /// One JSON object per line instead of text.
+    #[arg(long)]
+    json: bool,
+    /// Stop after this many samples.
+    #[arg(long)]
+    count: Option<u64>,
+}
+
+fn pose_json(p: &Pose2D) -> Value {
+    json!({"x": p.x, "y": p.y, "yaw": p.yaw})
+}
+
+/// A JSON rendering of each message type (counts respected, big arrays summarised).
+trait Render: Message + Sized {
+    fn render(&self) -> Value;
+}
+
+impl Render for LaserScan {
+    fn render(&self) -> Value {
+        let r = self.ranges();
+        let valid = r
+            .iter()
+            .filter(|v| v.is_finite() && **v >= self.range_min && **v <= self.range_max)
+            .count();
+        json!({"seq": self.header.seq, "stamp_ns": self.header.stamp_ns,
+               "angle_min": self.angle_min, "angle_max": self.angle_max,
+               "angle_increment": self.angle_increment, "range_min": self.range_min,
+               "range_max": self.range_max, "beam_count": self.beam_count,
+               "valid_beams": valid, "mount": pose_json(&self.mount), "ranges": r})
+    }
+}
+impl Render for Odometry {
+    fn render(&self) -> Value {
+        json!({"seq": self.header.seq, "stamp_ns": self.header.stamp_ns,
+               "pose": pose_json(&self.pose), "linear": self.linear, "angular": self.angular})
+    }
+}
+impl Render for GnssFix {
+    fn render(&self) -> Value {
+        json!({"seq": self.header.seq, "stamp_ns": self.header.stamp_ns, "x": self.x, "y": self.y,
+               "covariance": self.covariance, "fix_quality": self.fix_quality})
+    }
+}
+impl Render for PoseEstimate {
+    fn render(&self) -> Value {
+        json!({"seq": self.header.seq, "stamp_ns": self.header.stamp_ns,
+               "pose": pose_json(&self.pose), "covariance": self.covariance,
+               "effective_sample_size": self.effective_sample_size,
+               "particle_count": self.particle_count, "scan_seq": self.scan_seq,
+               "odom_seq": self.odom_seq, "feedback_applied": self.feedback_applied()})
+    }
+}
+impl Render for WaypointStates {
+    fn render(&self) -> Value {
+        let wps: Vec<Value> = self
+            .valid()
+            .iter()
+            .map(|w| {
+                json!({"nominal": [w.nominal_x, w.nominal_y],
+                       "corrected": [w.corrected_x, w.corrected_y],
+                       "covariance": w.covariance, "constraint": w.constraint, "status": w.status})
+            })
+            .collect();
+        json!({"seq": self.header.seq, "stamp_ns": self.header.stamp_ns,
+               "active_index": self.active_index, "count": self.count, "waypoints": wps})
+    }
+}
+impl Render for ParticleCloud {
+    fn render(&self) -> Value {
+        json!({"seq": self.header.seq, "stamp_ns": self.header.stamp_ns,
+               "pose_count": self.pose_count, "waypoint_count": self.waypoint_count,
+               "waypoint_index": self.waypoint_index})
+    }
+}
+impl Render for VelocityCommand {
+    fn render(&self) -> Value {
+        json!({"seq": self.header.seq, "stamp_ns": self.header.stamp_ns,
+               "linear": self.linear, "angular": self.angular,
+               "pose_seq": self.pose_seq, "scan_seq": self.scan_seq})
+    }
+}
+impl Render for NavStatus {
+    fn render(&self) -> Value {
+        let state = NavState::from_code(self.state).map(|s| format!("{s:?}")).unwrap_or_default();
+        json!({"seq": self.header.seq, "stamp_ns": self.header.stamp_ns, "state": state,
+               "active_waypoint": self.active_waypoint,
+               "distance_to_waypoint": self.distance_to_waypoint,
+               "local_minima": self.local_minima, "stale_stops": self.stale_stops})
+    }
+}
+impl Render for GroundTruth {
+    fn render(&self) -> Value {
+        json!({"seq": self.header.seq, "stamp_ns": self.header.stamp_ns,
+               "pose": pose_json(&self.pose), "linear": self.linear, "angular": self.angular,
+               "world_state": self.world_state})
+    }
+}
+
+fn text_line(v: &Value) -> String {
+    match v {
+        Value::Object(map) => map
+            .iter()
+            .filter(|(k, _)| *k != "ranges")
+            .map(|(k, v)| format!("{k}={}", v))
+            .collect::<Vec<_>>()
+            .join(" "),
+        other => other.to_string(),
+    }
+}
+
+fn echo<M: Render>(stack: &Stack, args: &EchoArgs) -> anyhow::Result<()> {
+    let sub: Subscriber<M> = stack.subscriber::<M>()?;
+    let mut waits = WaitLoop::new();
+    waits.input(sub.listener(), None);
+    let mut printed = 0u64;
+    let limit = args.count.unwrap_or(u64::MAX);
+    // Late joiners get the history of topics that keep one (waypoints, status).
+    let handle = |printed: &mut u64| -> anyhow::Result<bool> {
+        sub.drain(|m| {
+            if *printed >= limit {
+                return;
+            }
+            let v = m.render();
+            if args.json {
+                println!("{v}");
+            } else {
+                println!("{}", text_line(&v));
+            }
+            *printed += 1;
+        })?;
+        Ok(*printed >= limit)
+    };
+    if handle(&mut printed)? {
+        return Ok(());
+    }
+    let mut failure = None;
+    waits
+        .run(|event| match event {
+            LoopEvent::Ready(_) => match handle(&mut printed) {
+                Ok(true) => Control::Stop,
+                Ok(false) => Control::Continue,
+                Err(e) => {
+                    failure = Some(e);
+                    Control::Stop
+                }
+            },
+            _ => Control::Continue,
+        })
+        .context("wait loop")?;
+    if sub.dropped() > 0 {
+        eprintln!("mfnav echo: dropped {} malformed samples", sub.dropped());
+    }
+    failure.map_or(Ok(()), Err)
+}
+
+/// Runs `mfnav echo`.
+pub fn run(args: EchoArgs) -> anyhow::Result<()> {
+    let Some(topic) = Topic::parse(&args.topic) else {
+        bail!(
+            "unknown topic {:?}; topics are: {}",
+            args.topic,
+            Topic::ALL.map(|t| t.as_str()).join(", ")
+        );
+    };
+    let stack = Stack::open(&args.namespace, "mfnav-echo")?;
+    match topic {
+        Topic::Scan => echo::<LaserScan>(&stack, &args),
+        Topic::Odom => echo::<Odometry>(&stack, &args),
+        Topic::Gnss => echo::<GnssFix>(&stack, &args),
+        Topic::Pose => echo::<PoseEstimate>(&stack, &args),
+        Topic::Waypoints => echo::<WaypointStates>(&stack, &args),
+        Topic::Particles => echo::<ParticleCloud>(&stack, &args),
+        Topic::CmdVel => echo::<VelocityCommand>(&stack, &args),
+        Topic::NavStatus => echo::<NavStatus>(&stack, &args),
+        Topic::GroundTruth => echo::<GroundTruth>(&stack, &args),
+    }
+}

@@ -1,0 +1,62 @@
+//! `mfnav`: the command line of the mfnav navigation stack.
+//!
+//! - `mfnav types [--json]`: the wire layout of every message (the contract
+//!   other-language clients are tested against).
+//! - `mfnav echo TOPIC`: print a topic's samples, typed, as text or JSON lines.
+
+mod echo;
+
+use clap::{Parser, Subcommand};
+
+#[derive(Parser)]
+#[command(name = "mfnav", version, about = "The mfnav navigation stack")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Print the layout of every message type.
+    Types {
+        /// Machine-readable JSON (name, type name, size, alignment, fields).
+        #[arg(long)]
+        json: bool,
+    },
+    /// Print the samples of a topic as they arrive.
+    Echo(echo::EchoArgs),
+}
+
+fn main() -> anyhow::Result<()> {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info")),
+        )
+        .with_writer(std::io::stderr)
+        .init();
+    match Cli::parse().command {
+        Command::Types { json } => {
+            if json {
+                println!("{}", ipc_types::layout::describe_all_json());
+            } else {
+                for t in ipc_types::layout::describe_all() {
+                    println!(
+                        "{:<18} {:<28} {:>7} bytes, align {}{}",
+                        t.name,
+                        t.type_name,
+                        t.size,
+                        t.align,
+                        t.topic.map(|s| format!(", topic {s}")).unwrap_or_default()
+                    );
+                    for f in &t.fields {
+                        let count = if f.count > 1 { format!("[{}]", f.count) } else { String::new() };
+                        println!("    {:>7}  {}: {}{}", f.offset, f.name, f.element_type, count);
+                    }
+                }
+            }
+            Ok(())
+        }
+        Command::Echo(args) => echo::run(args),
+    }
+}
