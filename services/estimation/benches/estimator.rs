@@ -85,7 +85,7 @@ fn field_and_beams(beams: usize) -> (LikelihoodField, BeamSet) {
         max_beams: beams,
         ..LikelihoodParams::default()
     };
-    let field = LikelihoodField::new(&room(), &p);
+    let mut field = LikelihoodField::new(&room(), &p);
     let mut b = BeamSet::default();
     field.prepare(&scan(beams), &p, &mut b);
     assert_eq!(b.len(), beams);

@@ -175,6 +175,10 @@ pub struct FeedbackReport {
     pub yaw_shift: f64,
     /// Effective sample size right after the re-weighting.
     pub ess_after_reweight: f64,
+    /// The unconstrained direction (along a single wall, as fitted in the
+    /// believed frame) along which the pose was left alone; `None` for a
+    /// corner, which constrains both directions.
+    pub free_direction: Option<Point2>,
 }
 
 /// Running counters of an estimator, all since construction.
@@ -729,7 +733,7 @@ impl Estimator {
         let due = self.correction_due;
 
         // 2. LIDAR likelihood field.
-        if due && let Some(field) = &self.field {
+        if due && let Some(field) = &mut self.field {
             field.prepare(scan, &self.params.lidar, &mut self.beams);
             if !self.beams.is_empty() {
                 let norm = self.pose.weigh_lidar(field, &self.beams);
@@ -902,6 +906,7 @@ impl Estimator {
             distance: shift.norm(),
             yaw_shift: normalize_angle(after.yaw - before.yaw),
             ess_after_reweight: ess,
+            free_direction: m.free_direction(),
         }
     }
 }

@@ -10,11 +10,13 @@
 //! two multiply-adds, two truncations, two clamps and one load: clamping an
 //! out-of-range index onto the border cell replaces every bounds test.
 //!
-//! Per beam, AMCL's ad-hoc combination is used:
-//! `pz = hit(cell) + z_rand / range_max`, `p = 1 + sum pz^3`, and the particle
-//! weight is multiplied by `p`.
+//! Per beam `pz = hit(cell) + z_rand / range_max`. The beams of a scan are
+//! combined either as Thrun's product `q = prod pz` (evaluated as
+//! `sum ln pz` over a second, log-valued field that is built once per
+//! `range_max`) or as AMCL's ad-hoc `q = 1 + sum pz^3`; see
+//! [`BeamCombination`]. [`LikelihoodField::weigh`] returns `ln q`.
 
-use crate::params::LikelihoodParams;
+use crate::params::{BeamCombination, LikelihoodParams};
 use mfnav_geom::{Pose2, Scan};
 use mfnav_world::{Cell, OccupancyGrid};
 
@@ -33,6 +35,10 @@ pub struct LikelihoodField {
     oy: f64,
     /// Cell size, metres.
     res: f64,
+    /// `ln(hit + rand_term)` per padded cell, for the product combination.
+    log_p: Vec<f32>,
+    /// The `rand_term` `log_p` was built for (bits).
+    log_key: Option<u32>,
     /// Distance field (saturated), metres, unpadded, for inspection.
     dist: Vec<f32>,
     map_w: usize,
@@ -51,6 +57,8 @@ pub struct BeamSet {
     rand_term: f32,
     /// Sensor mount pose on the robot.
     mount: Pose2,
+    /// How the beams are combined.
+    combine: BeamCombination,
     /// Cached beam directions (cos, sin) and the geometry they belong to.
     dirs: Vec<(f32, f32)>,
     dirs_key: (u32, u32, usize),
@@ -87,6 +95,8 @@ impl LikelihoodField {
             w,
             h,
             hit,
+            log_p: Vec::new(),
+            log_key: None,
             ox: map.origin.x,
             oy: map.origin.y,
             res,
@@ -108,7 +118,9 @@ impl LikelihoodField {
     /// buffers): valid ranges only (NaN, infinite, out-of-range skipped),
     /// evenly subsampled to `max_beams`. Trigonometry is done once per beam
     /// geometry, never per particle.
-    pub fn prepare(&self, scan: &Scan, p: &LikelihoodParams, beams: &mut BeamSet) {
+    /// For the product combination the log field is (re)built here when the
+    /// scan's `range_max` differs from the last one (once, in practice).
+    pub fn prepare(&mut self, scan: &Scan, p: &LikelihoodParams, beams: &mut BeamSet) {
         let n = scan.ranges.len();
         let key = (scan.angle_min.to_bits(), scan.angle_increment.to_bits(), n);
         if beams.dirs_key != key || beams.dirs.len() != n {
@@ -128,11 +140,19 @@ impl LikelihoodField {
         beams.lx.clear();
         beams.ly.clear();
         beams.mount = scan.mount;
+        beams.combine = p.combine;
         beams.rand_term = if range_max > 0.0 {
             (p.z_rand / range_max) as f32
         } else {
             0.0
         };
+        if p.combine == BeamCombination::Product && self.log_key != Some(beams.rand_term.to_bits())
+        {
+            let rt = beams.rand_term;
+            // Floor keeps ln finite when z_rand = 0 and a cell's hit term underflows.
+            self.log_p = self.hit.iter().map(|h| (h + rt).max(1e-30).ln()).collect();
+            self.log_key = Some(rt.to_bits());
+        }
         let valid: Vec<usize> = (0..n)
             .filter(|&i| scan.valid_range(i).is_some_and(|r| r <= range_max))
             .collect();
@@ -156,9 +176,39 @@ impl LikelihoodField {
         }
     }
 
-    /// AMCL's likelihood-field factor `1 + sum pz^3` of one robot pose.
+    /// `ln q` of one robot pose for the prepared beams: `sum ln pz`
+    /// (product) or `ln(1 + sum pz^3)` (AMCL).
     #[inline]
     pub fn weigh(&self, robot: Pose2, beams: &BeamSet) -> f64 {
+        match beams.combine {
+            BeamCombination::Product => {
+                debug_assert_eq!(
+                    self.log_p.len(),
+                    self.hit.len(),
+                    "prepare() builds the log field"
+                );
+                self.accumulate(robot, beams, &self.log_p, |v| v) as f64
+            }
+            BeamCombination::AmclCubes => {
+                let rt = beams.rand_term;
+                let acc = self.accumulate(robot, beams, &self.hit, |h| {
+                    let pz = h + rt;
+                    pz * pz * pz
+                });
+                (1.0 + acc as f64).ln()
+            }
+        }
+    }
+
+    /// Sums `f(table[cell of beam end point])` over the beams.
+    #[inline(always)]
+    fn accumulate(
+        &self,
+        robot: Pose2,
+        beams: &BeamSet,
+        table: &[f32],
+        f: impl Fn(f32) -> f32,
+    ) -> f32 {
         let sensor = robot.compose(beams.mount);
         let (s, c) = sensor.yaw.sin_cos();
         let (s, c) = (s as f32, c as f32);
@@ -168,8 +218,7 @@ impl LikelihoodField {
         let wmax = (self.w - 1) as i32;
         let hmax = (self.h - 1) as i32;
         let w = self.w;
-        let rt = beams.rand_term;
-        let hit = &self.hit[..];
+        assert_eq!(table.len(), self.w * self.h);
         let mut acc = 0.0f32;
         for (&lx, &ly) in beams.lx.iter().zip(beams.ly.iter()) {
             let ex = gx + c * lx - s * ly;
@@ -179,14 +228,12 @@ impl LikelihoodField {
             let ix = (ex as i32).clamp(0, wmax) as usize;
             let iy = (ey as i32).clamp(0, hmax) as usize;
             let idx = iy * w + ix;
-            debug_assert!(idx < hit.len());
             // SAFETY: ix <= w - 1 and iy <= h - 1 by the clamps, so
-            // idx <= (h - 1) * w + w - 1 = w * h - 1 < hit.len() (== w * h by
-            // construction in `new`).
-            let pz = unsafe { *hit.get_unchecked(idx) } + rt;
-            acc += pz * pz * pz;
+            // idx <= (h - 1) * w + w - 1 = w * h - 1 < table.len(), which
+            // is asserted to equal w * h above.
+            acc += f(unsafe { *table.get_unchecked(idx) });
         }
-        1.0 + acc as f64
+        acc
     }
 }
 
@@ -325,7 +372,7 @@ mod tests {
             m.set(c, r, Cell::Occupied);
         }
         let p = LikelihoodParams::default();
-        let f = LikelihoodField::new(&m, &p);
+        let mut f = LikelihoodField::new(&m, &p);
         let scan = Scan {
             angle_min: -0.2,
             angle_increment: 0.1,
@@ -344,6 +391,16 @@ mod tests {
         let bad = f.weigh(Pose2::new(0.5, 0.0, 0.0), &b);
         let far = f.weigh(Pose2::new(500.0, 0.0, 0.0), &b);
         assert!(good > bad && bad >= far, "{good} {bad} {far}");
-        assert!(far.is_finite() && far >= 1.0);
+        assert!(far.is_finite());
+        let p = LikelihoodParams {
+            combine: BeamCombination::AmclCubes,
+            ..p
+        };
+        f.prepare(&scan, &p, &mut b);
+        let good = f.weigh(Pose2::default(), &b);
+        let bad = f.weigh(Pose2::new(0.5, 0.0, 0.0), &b);
+        let far = f.weigh(Pose2::new(500.0, 0.0, 0.0), &b);
+        assert!(good > bad && bad >= far, "{good} {bad} {far}");
+        assert!(far.is_finite() && far >= 0.0);
     }
 }

@@ -60,8 +60,8 @@ pub use estimator::{
 };
 pub use field::{BeamSet, LikelihoodField};
 pub use params::{
-    EstimatorParams, GnssParams, LikelihoodParams, Mode, MotionParams, PoseFilterParams,
-    WaypointParams,
+    BeamCombination, EstimatorParams, GnssParams, LikelihoodParams, Mode, MotionParams,
+    PoseFilterParams, WaypointParams,
 };
 pub use pose_filter::{PoseFilter, PoseParticle, ResampleOutcome};
 pub use waypoint_filter::{WaypointFilter, WaypointParticle};

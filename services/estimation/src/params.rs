@@ -164,6 +164,21 @@ impl Default for MotionParams {
     }
 }
 
+/// How the per-beam likelihoods `pz` of one scan are combined.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum BeamCombination {
+    /// Thrun et al., Table 6.3: `q = prod pz` (evaluated as `sum ln pz` over
+    /// a precomputed log field). Sharper than AMCL's form, so it pulls the
+    /// estimate harder against biased odometry; `max_beams` bounds the
+    /// over-confidence of treating beams as independent. Default.
+    #[default]
+    Product,
+    /// AMCL's ad-hoc `q = 1 + sum pz^3` (`amcl_laser.cpp`), robust to
+    /// unmodelled obstacles but weak.
+    AmclCubes,
+}
+
 /// LIDAR likelihood-field model (Thrun et al. section 6.4; AMCL
 /// `likelihood_field`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -185,6 +200,8 @@ pub struct LikelihoodParams {
     /// Longest range used, metres; 0 means the scan's `range_max`
     /// (AMCL `laser_max_range`). Default 0.0.
     pub max_range: f64,
+    /// `product` (default) or `amcl-cubes`.
+    pub combine: BeamCombination,
 }
 
 impl Default for LikelihoodParams {
@@ -196,6 +213,7 @@ impl Default for LikelihoodParams {
             max_dist: 2.0,
             max_beams: 60,
             max_range: 0.0,
+            combine: BeamCombination::Product,
         }
     }
 }

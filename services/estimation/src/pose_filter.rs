@@ -188,14 +188,28 @@ impl PoseFilter {
     }
 
     /// LIDAR correction with the likelihood field: each weight is multiplied
-    /// by AMCL's `1 + sum pz^3`, then normalised. Updates the recovery
-    /// averages (AMCL `w_slow`, `w_fast`).
+    /// by the scan likelihood `q` (computed as `ln q`, applied relative to
+    /// the best particle so that nothing underflows), then normalised.
+    /// Updates the recovery averages (AMCL `w_slow`, `w_fast`) with the
+    /// weighted mean per-beam likelihood `q^(1/beams)` (AMCL uses `q`
+    /// itself, which for the product form is not representable).
     pub fn weigh_lidar(&mut self, field: &LikelihoodField, beams: &BeamSet) -> Normalized {
-        for p in &mut self.particles {
-            p.weight *= field.weigh(p.pose, beams);
+        let ll: Vec<f64> = self
+            .particles
+            .iter()
+            .map(|p| field.weigh(p.pose, beams))
+            .collect();
+        let k = beams.len().max(1) as f64;
+        let w_avg: f64 = self
+            .particles
+            .iter()
+            .zip(&ll)
+            .map(|(p, l)| p.weight * (l / k).exp())
+            .sum();
+        let norm = self.apply_log(&ll);
+        if !norm.collapsed {
+            self.update_recovery_averages(w_avg);
         }
-        let norm = self.normalize_weights();
-        self.update_recovery_averages(norm);
         norm
     }
 
@@ -204,12 +218,16 @@ impl PoseFilter {
     /// particles explain badly from underflowing every weight to zero.
     pub fn reweight_log(&mut self, loglik: impl Fn(Pose2) -> f64) -> Normalized {
         let ll: Vec<f64> = self.particles.iter().map(|p| loglik(p.pose)).collect();
+        self.apply_log(&ll)
+    }
+
+    fn apply_log(&mut self, ll: &[f64]) -> Normalized {
         let max = ll
             .iter()
             .copied()
             .filter(|v| v.is_finite())
             .fold(f64::NEG_INFINITY, f64::max);
-        for (p, l) in self.particles.iter_mut().zip(&ll) {
+        for (p, l) in self.particles.iter_mut().zip(ll) {
             p.weight *= if max.is_finite() && l.is_finite() {
                 (l - max).exp()
             } else {
@@ -237,11 +255,10 @@ impl PoseFilter {
         n
     }
 
-    fn update_recovery_averages(&mut self, norm: Normalized) {
-        if norm.collapsed || self.particles.is_empty() {
+    fn update_recovery_averages(&mut self, w_avg: f64) {
+        if !w_avg.is_finite() || w_avg <= 0.0 {
             return;
         }
-        let w_avg = norm.total / self.particles.len() as f64;
         let (a_s, a_f) = (self.params.alpha_slow, self.params.alpha_fast);
         if a_s <= 0.0 || a_f <= 0.0 {
             return;
