@@ -9,9 +9,14 @@ fn main() {
     divan::main();
 }
 
-/// One scan in the long corridor (beams up to 30 m) and one at a corner.
-#[divan::bench(args = [(-24.09, 30.0, 1.5707963), (-21.35, 7.53, 3.14159)])]
-fn utm_30lx_scan(bencher: divan::Bencher, (x, y, yaw): (f64, f64, f64)) {
+/// One scan in the long corridor looking along it (beams up to 30 m), and
+/// one at a corner (WP2, looking at the end wall).
+#[divan::bench(args = ["long-corridor", "corner"])]
+fn utm_30lx_scan(bencher: divan::Bencher, place: &str) {
+    let (x, y, yaw) = match place {
+        "long-corridor" => (-24.09, 30.0, std::f64::consts::FRAC_PI_2),
+        _ => (-21.35, 7.53, std::f64::consts::PI),
+    };
     let (grid, _, _) = paper_course();
     let lidar = Lidar::new(LidarProfile::utm_30lx());
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(1);

@@ -17,6 +17,7 @@
 //! Pure library: no clock, no sleeping, no shared memory; the RNG is
 //! `rand::rngs::Xoshiro256PlusPlus` seeded per run.
 
+pub mod calibration;
 pub mod course;
 pub mod lidar;
 pub mod odometry;

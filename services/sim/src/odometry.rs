@@ -86,7 +86,7 @@ impl NoiseProfile {
     pub fn paper() -> Self {
         Self {
             heading_source: HeadingSource::Gyro,
-            scale_sigma: 0.04,
+            scale_sigma: 0.043,
             wheel_scale_sigma: 0.01,
             gyro_bias_sigma: 5.0e-5,
             gyro_scale_sigma: 0.003,
