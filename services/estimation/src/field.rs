@@ -209,6 +209,19 @@ impl LikelihoodField {
         table: &[f32],
         f: impl Fn(f32) -> f32,
     ) -> f32 {
+        self.accumulate_with(robot, beams, table, f, true)
+    }
+
+    /// [`Self::accumulate`], optionally without the SIMD path (for tests).
+    #[inline(always)]
+    fn accumulate_with(
+        &self,
+        robot: Pose2,
+        beams: &BeamSet,
+        table: &[f32],
+        f: impl Fn(f32) -> f32,
+        simd: bool,
+    ) -> f32 {
         let sensor = robot.compose(beams.mount);
         let (s, c) = sensor.yaw.sin_cos();
         let (s, c) = (s as f32, c as f32);
@@ -219,8 +232,7 @@ impl LikelihoodField {
         let hmax = (self.h - 1) as i32;
         let w = self.w;
         assert_eq!(table.len(), self.w * self.h);
-        let mut acc = 0.0f32;
-        for (&lx, &ly) in beams.lx.iter().zip(beams.ly.iter()) {
+        let cell = |lx: f32, ly: f32| -> f32 {
             let ex = gx + c * lx - s * ly;
             let ey = gy + s * lx + c * ly;
             // Truncation maps (-1, 0) to 0, which is border; clamping maps
@@ -231,9 +243,91 @@ impl LikelihoodField {
             // SAFETY: ix <= w - 1 and iy <= h - 1 by the clamps, so
             // idx <= (h - 1) * w + w - 1 = w * h - 1 < table.len(), which
             // is asserted to equal w * h above.
-            acc += f(unsafe { *table.get_unchecked(idx) });
+            f(unsafe { *table.get_unchecked(idx) })
+        };
+        // Four independent accumulators: a single one would serialise the
+        // loop on the latency of the floating-point add.
+        let mut acc = [0.0f32; 4];
+        let (lx4, ly4) = (beams.lx.chunks_exact(4), beams.ly.chunks_exact(4));
+        let (rx, ry) = (lx4.remainder(), ly4.remainder());
+        #[cfg(target_arch = "x86_64")]
+        if simd && self.w * self.h < (1 << 24) {
+            // SAFETY: SSE2 is part of the x86_64 baseline; the table length
+            // is asserted above and the cell count is below 2^24 (exact f32
+            // index arithmetic), as `sse2_quad` requires.
+            for (x, y) in lx4.clone().zip(ly4.clone()) {
+                let v = unsafe { sse2_quad(x, y, [gx, gy, c, s], self.w, self.h, table) };
+                for k in 0..4 {
+                    acc[k] += f(v[k]);
+                }
+            }
+            for (&x, &y) in rx.iter().zip(ry) {
+                acc[0] += cell(x, y);
+            }
+            return (acc[0] + acc[1]) + (acc[2] + acc[3]);
         }
-        acc
+        for (x, y) in lx4.zip(ly4) {
+            acc[0] += cell(x[0], y[0]);
+            acc[1] += cell(x[1], y[1]);
+            acc[2] += cell(x[2], y[2]);
+            acc[3] += cell(x[3], y[3]);
+        }
+        for (&x, &y) in rx.iter().zip(ry) {
+            acc[0] += cell(x, y);
+        }
+        (acc[0] + acc[1]) + (acc[2] + acc[3])
+    }
+}
+
+/// Table values of four beam end points at once with SSE2 (no per-lane
+/// branches): transform, clamp onto the padded grid in `f32` (which also maps
+/// NaN to the border), truncate, and form the row-major index in `f32`.
+///
+/// # Safety
+/// `x` and `y` have at least 4 elements, `table.len() == w * h` and
+/// `w * h < 2^24` (so every index is exact in `f32`).
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn sse2_quad(
+    x: &[f32],
+    y: &[f32],
+    pose: [f32; 4],
+    w: usize,
+    h: usize,
+    table: &[f32],
+) -> [f32; 4] {
+    use std::arch::x86_64::*;
+    let [gx, gy, c, s] = pose;
+    // SAFETY (whole body): SSE2 is always available on x86_64; the loads read
+    // 4 elements, which the caller guarantees; the indices are in
+    // [0, (h-1) w + (w-1)] = [0, w h - 1] by the clamps, and w h = table.len().
+    unsafe {
+        let lx = _mm_loadu_ps(x.as_ptr());
+        let ly = _mm_loadu_ps(y.as_ptr());
+        let (vc, vs) = (_mm_set1_ps(c), _mm_set1_ps(s));
+        let ex = _mm_sub_ps(
+            _mm_add_ps(_mm_set1_ps(gx), _mm_mul_ps(vc, lx)),
+            _mm_mul_ps(vs, ly),
+        );
+        let ey = _mm_add_ps(
+            _mm_add_ps(_mm_set1_ps(gy), _mm_mul_ps(vs, lx)),
+            _mm_mul_ps(vc, ly),
+        );
+        let zero = _mm_setzero_ps();
+        // maxps returns the second operand when the first is NaN.
+        let ex = _mm_min_ps(_mm_max_ps(ex, zero), _mm_set1_ps((w - 1) as f32));
+        let ey = _mm_min_ps(_mm_max_ps(ey, zero), _mm_set1_ps((h - 1) as f32));
+        let tx = _mm_cvtepi32_ps(_mm_cvttps_epi32(ex));
+        let ty = _mm_cvtepi32_ps(_mm_cvttps_epi32(ey));
+        let fi = _mm_add_ps(tx, _mm_mul_ps(ty, _mm_set1_ps(w as f32)));
+        let mut idx = [0i32; 4];
+        _mm_storeu_si128(idx.as_mut_ptr().cast(), _mm_cvttps_epi32(fi));
+        [
+            *table.get_unchecked(idx[0] as usize),
+            *table.get_unchecked(idx[1] as usize),
+            *table.get_unchecked(idx[2] as usize),
+            *table.get_unchecked(idx[3] as usize),
+        ]
     }
 }
 
@@ -355,6 +449,45 @@ mod tests {
         // Saturation.
         let a = distance_transform(&m, 0.25);
         assert!(a.iter().all(|v| *v <= 0.25 + 1e-6));
+    }
+
+    #[test]
+    fn simd_and_scalar_paths_agree() {
+        let mut m = OccupancyGrid::new(120, 90, 0.05, Pose2::new(-3.0, -2.0, 0.0), Cell::Free);
+        for k in 0..400 {
+            m.set((k * 37) % 120, (k * 53) % 90, Cell::Occupied);
+        }
+        let p = LikelihoodParams::default();
+        let mut f = LikelihoodField::new(&m, &p);
+        let scan = Scan {
+            angle_min: -2.3,
+            angle_increment: 0.0043,
+            range_min: 0.1,
+            range_max: 30.0,
+            // 1083 beams: not a multiple of 4; some far off the map.
+            ranges: (0..1083).map(|i| 0.3 + (i % 97) as f32 * 0.07).collect(),
+            ..Scan::default()
+        };
+        let mut b = BeamSet::default();
+        let p = LikelihoodParams {
+            max_beams: 2000,
+            ..p
+        };
+        f.prepare(&scan, &p, &mut b);
+        assert_eq!(b.len(), 1083);
+        for k in 0..50 {
+            let pose = Pose2::new(
+                -4.0 + 0.2 * k as f64,
+                -1.0 + 0.09 * k as f64,
+                0.37 * k as f64,
+            );
+            let a = f.accumulate_with(pose, &b, &f.log_p, |v| v, true);
+            let r = f.accumulate_with(pose, &b, &f.log_p, |v| v, false);
+            assert!(
+                (a - r).abs() <= 1e-3 * r.abs().max(1.0),
+                "{a} vs {r} at {pose:?}"
+            );
+        }
     }
 
     #[test]
