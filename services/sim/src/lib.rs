@@ -17,6 +17,8 @@
 //! Pure library: no clock, no sleeping, no shared memory; the RNG is
 //! `rand::rngs::Xoshiro256PlusPlus` seeded per run.
 
+#![deny(missing_docs)]
+
 pub mod calibration;
 pub mod course;
 pub mod lidar;

@@ -87,7 +87,11 @@ pub struct Simulation {
     params: SimParams,
     grid: OccupancyGrid,
     lidar: Lidar,
-    rng: Xoshiro256PlusPlus,
+    /// Stream for the odometry errors.
+    odom_rng: Xoshiro256PlusPlus,
+    /// Stream for the sensor noise (separate, so the dead reckoning of a
+    /// seed does not depend on the scanner's configuration).
+    sensor_rng: Xoshiro256PlusPlus,
     odometry: Odometry,
     truth: Pose2,
     velocity: Twist,
@@ -121,14 +125,16 @@ impl Simulation {
         if !start.is_finite() {
             return Err(SimError::BadStart(start));
         }
-        let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
-        let odometry = Odometry::new(params.noise, params.robot.track_width, start, &mut rng);
+        let mut odom_rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+        let sensor_rng = Xoshiro256PlusPlus::seed_from_u64(seed ^ 0x9E37_79B9_7F4A_7C15);
+        let odometry = Odometry::new(params.noise, params.robot.track_width, start, &mut odom_rng);
         let lidar = Lidar::new(params.lidar.clone());
         let mut sim = Self {
             params,
             grid,
             lidar,
-            rng,
+            odom_rng,
+            sensor_rng,
             odometry,
             truth: start.normalized(),
             velocity: Twist::ZERO,
@@ -200,7 +206,7 @@ impl Simulation {
         let next = integrate(self.truth, v, dt);
         let ds = v.linear * dt;
         let dth = v.angular * dt;
-        self.odometry.step(ds, dth, dt, &mut self.rng);
+        self.odometry.step(ds, dth, dt, &mut self.odom_rng);
         self.truth = next;
         self.velocity = v;
         self.check_status();
@@ -229,7 +235,7 @@ impl Simulation {
         let mut scan = self.lidar.scan_with_walkers(
             &self.grid,
             sensor,
-            &mut self.rng,
+            &mut self.sensor_rng,
             &self.params.pedestrians,
             t,
         );
@@ -356,6 +362,40 @@ mod tests {
             .last()
             .unwrap();
         assert_eq!(st, SimStatus::LeftMap);
+    }
+
+    #[test]
+    fn odom_period_need_not_divide_the_scan_period() {
+        let p = SimParams {
+            odom_hz: 30.0,
+            ..SimParams::default()
+        };
+        let mut sim = Simulation::new(p, open_grid(), Pose2::default(), 2).unwrap();
+        let stamps: Vec<u64> = (0..12)
+            .flat_map(|_| sim.advance(Twist::new(0.3, 0.1)).odom)
+            .map(|o| o.stamp_ns)
+            .collect();
+        // 12 scans = 300 ms: odometry at k / 30 s, k = 1..=9.
+        let want: Vec<u64> = (1..=9u64)
+            .map(|k| (k as f64 * 1e9 / 30.0).round() as u64)
+            .collect();
+        assert_eq!(stamps, want);
+        assert_eq!(sim.clock_ns(), 300_000_000);
+    }
+
+    #[test]
+    fn dead_reckoning_of_a_seed_does_not_depend_on_the_scanner() {
+        let mut a =
+            Simulation::new(SimParams::default(), open_grid(), Pose2::default(), 4).unwrap();
+        let mut p = SimParams::default();
+        p.lidar.beams = 0;
+        let mut b = Simulation::new(p, open_grid(), Pose2::default(), 4).unwrap();
+        for _ in 0..20 {
+            assert_eq!(
+                a.advance(Twist::new(0.8, 0.2)).odom,
+                b.advance(Twist::new(0.8, 0.2)).odom
+            );
+        }
     }
 
     #[test]

@@ -17,6 +17,8 @@
 //! Pure library: no clock, no shared memory; the only I/O is the explicit
 //! load and save functions.
 
+#![deny(missing_docs)]
+
 mod grid;
 mod map_io;
 mod waypoint_io;
