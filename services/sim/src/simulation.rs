@@ -22,7 +22,8 @@ pub struct SimParams {
     pub noise: NoiseProfile,
     /// Odometry rate, Hz (physics runs at this rate too).
     pub odom_hz: f64,
-    /// Moving obstacles.
+    /// Moving obstacles. The scanner sees them; they do not collide with
+    /// the robot (a pedestrian steps aside), so a run never ends on one.
     pub pedestrians: Vec<Pedestrian>,
 }
 
@@ -276,6 +277,7 @@ impl Simulation {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use mfnav_geom::Point2;
     use mfnav_world::Cell;
 
     fn open_grid() -> OccupancyGrid {
@@ -396,6 +398,35 @@ mod tests {
                 b.advance(Twist::new(0.8, 0.2)).odom
             );
         }
+    }
+
+    #[test]
+    fn the_scanner_sees_walking_pedestrians() {
+        let mut p = SimParams::default();
+        p.lidar.range_sigma = 0.0;
+        // Walks across the robot's path 3 m ahead of the scanner (x = 3.45).
+        p.pedestrians.push(Pedestrian {
+            a: Point2::new(3.45, -2.0),
+            b: Point2::new(3.45, 2.0),
+            speed: 1.0,
+            radius: 0.25,
+            phase: 0.0,
+        });
+        let mut sim = Simulation::new(p, open_grid(), Pose2::default(), 1).unwrap();
+        // At t = 2 s the pedestrian is at (3.45, 0): 3 m minus its radius.
+        let mut t = None;
+        for _ in 0..80 {
+            t = Some(sim.advance(Twist::ZERO));
+        }
+        let t = t.unwrap();
+        assert_eq!(t.stamp_ns, 2_000_000_000);
+        assert!(
+            (t.scan.ranges[540] - 2.75).abs() < 1e-4,
+            "{}",
+            t.scan.ranges[540]
+        );
+        // Pedestrians are seen, not collided with.
+        assert_eq!(t.status, SimStatus::Running);
     }
 
     #[test]
