@@ -44,6 +44,8 @@
 //! Configuration is [`EstimatorParams`] (serde, every key defaulted and
 //! documented, unknown keys rejected).
 
+#![warn(missing_docs)]
+
 pub mod constraint;
 mod estimator;
 pub mod field;
