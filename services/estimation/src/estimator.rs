@@ -785,9 +785,11 @@ impl Estimator {
         // 4. Waypoint filter.
         if active < self.states.len() {
             let cov = self.pose_cov_xy();
-            self.wp.predict(cov);
-            if let Ok(m) = &measurement {
-                self.wp.update(m, cov);
+            match &measurement {
+                Ok(m) => {
+                    self.wp.update(m, cov);
+                }
+                Err(_) => self.wp.predict(cov),
             }
         }
 

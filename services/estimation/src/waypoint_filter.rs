@@ -2,8 +2,7 @@
 //! active waypoint, in the believed map frame.
 //!
 //! - Initialisation (eqs. 1-3) and "motion" (eqs. 4-5): the particles are
-//!   drawn around the waypoint's current prior position with the
-//!   *self-position* covariance (the paper: both PDFs have the same shape
+//!   drawn around the nominal waypoint with the *self-position* covariance (the paper: both PDFs have the same shape
 //!   because the waypoint error comes from the self-position error), not a
 //!   fixed constant.
 //! - Weights (eqs. 6, 11): a Gaussian around the measured position `D` in
@@ -137,8 +136,10 @@ impl WaypointFilter {
             .collect();
     }
 
-    /// Prediction (eqs. 4-5): the waypoint does not move; particles are drawn
-    /// around its prior position with the current self-position covariance.
+    /// A cycle without measurement: the waypoint does not move; particles
+    /// are drawn around its held believed-frame position (nominal plus the
+    /// offset the pose filter has not absorbed) with the current
+    /// self-position covariance.
     pub fn predict(&mut self, pose_cov: [[f64; 2]; 2]) {
         let center = self.nominal + self.offset;
         self.draw(center, pose_cov);
@@ -148,9 +149,15 @@ impl WaypointFilter {
         };
     }
 
-    /// Measurement update (eqs. 6-11) and the closed-form product with the
-    /// prior `B = N(nominal, pose_cov)` (eq. 12). Returns the new estimate.
+    /// A cycle with measurement: particles drawn from the prior
+    /// `B = N(nominal, pose_cov)` (eqs. 4-5), weighted by the measured PDF
+    /// `A` (eqs. 6, 11), weighted mean (eqs. 7-8), low-variance resampling;
+    /// the closed-form product `A x B` (eq. 12) is kept alongside. The
+    /// weighted mean is the Monte Carlo estimate of the product's mean; if
+    /// the particles miss `D` entirely, the closed form is used. Returns the
+    /// new estimate.
     pub fn update(&mut self, m: &WallMeasurement, pose_cov: [[f64; 2]; 2]) -> Gaussian2 {
+        self.draw(self.nominal, pose_cov);
         let info = Matrix2::new(
             m.information[0][0],
             m.information[0][1],

@@ -185,3 +185,60 @@ fn lidar_and_waypoint_feedback_together_stay_accurate() {
     assert!(feedbacks > 5);
     assert!(est.is_finished());
 }
+
+#[test]
+fn lidar_map_with_the_simulated_utm30lx_on_the_grid() {
+    // Same course, scans from mfnav-sim's grid ray caster with the UTM-30LX
+    // profile (mounted 0.45 m ahead of base_link, 30 mm noise).
+    use mfnav_sim::{Lidar, LidarProfile};
+    let world = room();
+    let map = world.grid(0.05, p(-1.0, -1.0), p(37.0, 27.0));
+    let lidar = Lidar::new(LidarProfile::utm_30lx());
+    let params = EstimatorParams {
+        mode: Mode::LidarMap,
+        pose: PoseFilterParams {
+            particles: 1000,
+            ..PoseFilterParams::default()
+        },
+        ..EstimatorParams::default()
+    };
+    let truth = path();
+    let mut est = Estimator::new(
+        params,
+        Some(map.clone()),
+        no_waypoints(),
+        truth[0],
+        cov3(0.05, 0.02),
+        6,
+    )
+    .unwrap();
+    let mut srng = rng(31);
+    let mut odo = Pose2::default();
+    let mut max_err: f64 = 0.0;
+    est.on_odom(&odom(0, odo));
+    for (k, w) in truth.windows(2).enumerate() {
+        let t = (k as u64 + 1) * 25_000_000;
+        let d = w[0].between(w[1]);
+        // +2 % scale error and a slow heading drift.
+        odo = odo.compose(Pose2::new(d.x * 1.02, d.y, d.yaw + 0.005 * d.x.abs()));
+        est.on_odom(&odom(t, odo));
+        let mut scan = lidar.scan(&map, w[1].compose(lidar.profile().mount), &mut srng, &[]);
+        scan.stamp_ns = t;
+        est.on_scan(&scan);
+        let e = est.pose().mean.position().distance(w[1].position());
+        max_err = max_err.max(e);
+        assert!(e < 0.1, "pose error {e:.3} m at tick {k}");
+    }
+    eprintln!("lidar-map with mfnav-sim Lidar: max position error {max_err:.3} m");
+}
+
+#[test]
+fn own_distance_transform_agrees_with_the_world_crate() {
+    let map = room().grid(0.05, p(-1.0, -1.0), p(37.0, 27.0));
+    let ours = mfnav_estimation::field::distance_transform(&map, 2.0);
+    let theirs = map.distance_field();
+    assert_eq!(ours.len(), theirs.len());
+    for (a, b) in ours.iter().zip(&theirs) {
+        assert!((a - b.min(2.0)).abs() < 1e-4, "{a} vs {b}");
+    }
+}
