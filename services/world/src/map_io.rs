@@ -100,7 +100,7 @@ struct MapYaml {
     image: Option<String>,
     resolution: Option<f64>,
     origin: Option<Vec<f64>>,
-    negate: Option<i64>,
+    negate: Option<serde_yaml_ng::Value>,
     occupied_thresh: Option<f64>,
     free_thresh: Option<f64>,
     mode: Option<String>,
@@ -149,10 +149,12 @@ pub fn load_map(yaml_path: impl AsRef<Path>) -> Result<OccupancyGrid, MapError> 
             reason: format!("expected [x, y, yaw] of finite numbers, got {origin:?}"),
         });
     }
-    let negate = match negate {
-        0 => false,
-        1 => true,
-        n => {
+    let negate = match (negate.as_i64(), negate.as_bool()) {
+        (Some(0), _) | (_, Some(false)) => false,
+        (Some(1), _) | (_, Some(true)) => true,
+        _ => {
+            let n = serde_yaml_ng::to_string(&negate).unwrap_or_default();
+            let n = n.trim();
             return Err(MapError::BadValue {
                 path: path.to_owned(),
                 key: "negate",
