@@ -96,6 +96,8 @@ pub struct Simulation {
     odometry: Odometry,
     truth: Pose2,
     velocity: Twist,
+    /// Velocity as the encoders and gyro measured it over the last step.
+    measured: Twist,
     status: SimStatus,
     clock_ns: u64,
     odom_count: u64,
@@ -139,6 +141,7 @@ impl Simulation {
             odometry,
             truth: start.normalized(),
             velocity: Twist::ZERO,
+            measured: Twist::ZERO,
             status: SimStatus::Running,
             clock_ns: 0,
             odom_count: 0,
@@ -201,13 +204,15 @@ impl Simulation {
         self.clock_ns = t_ns;
         if self.status != SimStatus::Running {
             self.velocity = Twist::ZERO;
+            self.measured = Twist::ZERO;
             return;
         }
         let v = self.params.robot.limit(cmd, self.velocity, dt);
         let next = integrate(self.truth, v, dt);
         let ds = v.linear * dt;
         let dth = v.angular * dt;
-        self.odometry.step(ds, dth, dt, &mut self.odom_rng);
+        let (mds, mdth) = self.odometry.step(ds, dth, dt, &mut self.odom_rng);
+        self.measured = Twist::new(mds / dt, mdth / dt);
         self.truth = next;
         self.velocity = v;
         self.check_status();
@@ -216,14 +221,15 @@ impl Simulation {
         }
     }
 
-    /// The odometry reading now (`seq` counts the samples produced so far).
+    /// The odometry reading now (`seq` counts the samples produced so far;
+    /// the velocity is the measured one, from the last physics step).
     pub fn odom_sample(&self) -> OdomSample {
         OdomSample {
             seq: self.odom_count,
             stamp_ns: self.clock_ns,
             pose: self.odometry.pose(),
-            linear: self.velocity.linear,
-            angular: self.velocity.angular,
+            linear: self.measured.linear,
+            angular: self.measured.angular,
         }
     }
 
