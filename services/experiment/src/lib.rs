@@ -18,17 +18,24 @@
 //!   and 4, with the paper's figures ([`PaperFigures`]) beside them when the
 //!   course has ten waypoints; nothing else about the course is special.
 //! - [`plot_figure8`], [`plot_map`] and [`plot_report`] draw SVG figures.
+//! - [`ExperimentArgs`] and [`run_cli`] are the `mfnav experiment` command
+//!   (a command line flattens the arguments into its subcommand); the
+//!   example `experiment` runs it standalone.
 //!
 //! The paper's average-row sigma is not the mean of its per-waypoint sigmas
 //! but the spread of the per-waypoint means (see [`PAPER_AVERAGE_NOTE`]); the
 //! reports carry both (`*_std_m` and `*_std_across_waypoints_m`).
 
+mod cli;
 mod paper;
 mod plot;
 mod run;
 mod stats;
 mod table;
 
+pub use cli::{
+    CliError, ExperimentArgs, FeedbackArg, LocalizationArg, parse_start, run_cli, spec_from_args,
+};
 pub use paper::{
     PAPER_AVERAGE_NOTE, PAPER_WAYPOINT_COUNT, PaperFigures, PaperMode, PaperWaypoint, TABLE3_OFF,
     TABLE3_ON, TABLE4_OFF, TABLE4_ON,

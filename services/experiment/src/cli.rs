@@ -1,0 +1,207 @@
+//! The `mfnav experiment` command: its arguments (a `clap::Args` a command
+//! line can flatten into a subcommand) and [`run_cli`], which loads the
+//! course, runs the experiment and writes the outputs.
+
+use crate::plot::{PlotError, plot_report};
+use crate::run::{ExperimentError, ExperimentReport, ExperimentSpec, run_experiment, to_json};
+use crate::table::{render_markdown, render_table};
+use mfnav_estimation::Mode;
+use mfnav_geom::Pose2;
+use std::io::{IsTerminal, Write};
+use std::path::PathBuf;
+
+/// Which feedback modes to run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum FeedbackArg {
+    /// Mutual feedback on only.
+    On,
+    /// Mutual feedback off only.
+    Off,
+    /// Both, OFF then ON (the paper's experiment).
+    Both,
+}
+
+/// How the self-position filter is corrected.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum LocalizationArg {
+    /// Odometry only (the paper's experiment).
+    DeadReckoning,
+    /// LIDAR likelihood field against the map.
+    LidarMap,
+}
+
+/// The arguments of `mfnav experiment`.
+#[derive(Debug, Clone, PartialEq, clap::Args)]
+pub struct ExperimentArgs {
+    /// Trials per mode.
+    #[arg(long, default_value_t = 10)]
+    pub trials: usize,
+    /// Which feedback modes to run.
+    #[arg(long, value_enum, default_value = "both")]
+    pub feedback: FeedbackArg,
+    /// Experiment seed (each trial's seed is derived from it).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// OS threads (0: all cores).
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
+    /// Map YAML (map_server format); default: the paper's course.
+    #[arg(long, requires_all = ["waypoints", "start"])]
+    pub map: Option<PathBuf>,
+    /// Waypoint file (YAML or CSV) for `--map`.
+    #[arg(long, requires = "map")]
+    pub waypoints: Option<PathBuf>,
+    /// Start pose `X,Y,YAW` (metres, radians) for `--map`.
+    #[arg(long, requires = "map", allow_hyphen_values = true)]
+    pub start: Option<String>,
+    /// Self-position correction.
+    #[arg(long, value_enum, default_value = "dead-reckoning")]
+    pub localization: LocalizationArg,
+    /// Sim-time limit per trial, seconds (0: from the course length).
+    #[arg(long, default_value_t = 0.0)]
+    pub time_limit: f64,
+    /// Write the report as JSON here.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+    /// Write Figure 8 here (`.svg`) and the map figure beside it (`NAME-map.svg`).
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
+    /// Write the tables as Markdown here.
+    #[arg(long)]
+    pub markdown: Option<PathBuf>,
+    /// No progress bar even on a terminal.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+impl Default for ExperimentArgs {
+    fn default() -> Self {
+        Self {
+            trials: 10,
+            feedback: FeedbackArg::Both,
+            seed: 1,
+            threads: 0,
+            map: None,
+            waypoints: None,
+            start: None,
+            localization: LocalizationArg::DeadReckoning,
+            time_limit: 0.0,
+            json: None,
+            plot: None,
+            markdown: None,
+            quiet: false,
+        }
+    }
+}
+
+/// Why the command failed.
+#[derive(Debug, thiserror::Error)]
+pub enum CliError {
+    /// The map, waypoint file or start pose could not be used.
+    #[error("{0}")]
+    Input(String),
+    /// The experiment could not run.
+    #[error(transparent)]
+    Experiment(#[from] ExperimentError),
+    /// An output file could not be written.
+    #[error("{path}: {source}")]
+    Write {
+        /// The file.
+        path: String,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// A figure could not be drawn.
+    #[error(transparent)]
+    Plot(#[from] PlotError),
+}
+
+/// Parses a start pose `X,Y,YAW`.
+pub fn parse_start(s: &str) -> Result<Pose2, CliError> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|t| t.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .map_err(|e| CliError::Input(format!("--start {s}: {e}")))?;
+    match v[..] {
+        [x, y, yaw] => Ok(Pose2::new(x, y, yaw)),
+        _ => Err(CliError::Input(format!("--start {s}: expected X,Y,YAW"))),
+    }
+}
+
+/// The experiment `args` describe (the paper's course unless `--map` is given).
+pub fn spec_from_args(args: &ExperimentArgs) -> Result<ExperimentSpec, CliError> {
+    let mut spec = ExperimentSpec::paper(args.seed);
+    if let Some(map) = &args.map {
+        let (Some(wps), Some(start)) = (&args.waypoints, &args.start) else {
+            return Err(CliError::Input(
+                "--map needs --waypoints and --start".to_owned(),
+            ));
+        };
+        spec.map = mfnav_world::load_map(map).map_err(|e| CliError::Input(e.to_string()))?;
+        spec.waypoints = mfnav_world::load_waypoints(wps, Some(&spec.map))
+            .map_err(|e| CliError::Input(e.to_string()))?;
+        spec.start = parse_start(start)?;
+    }
+    spec.trials = args.trials;
+    spec.threads = args.threads;
+    spec.modes = match args.feedback {
+        FeedbackArg::On => vec![true],
+        FeedbackArg::Off => vec![false],
+        FeedbackArg::Both => vec![false, true],
+    };
+    spec.config.estimator.mode = match args.localization {
+        LocalizationArg::DeadReckoning => Mode::DeadReckoning,
+        LocalizationArg::LidarMap => Mode::LidarMap,
+    };
+    spec.config.time_limit_s = args.time_limit;
+    Ok(spec)
+}
+
+/// Runs `mfnav experiment`: loads the course, runs the trials (a progress
+/// bar on stderr when it is a terminal), prints the tables to `out` and
+/// writes the JSON, Markdown and figure files asked for.
+pub fn run_cli(args: &ExperimentArgs, out: &mut dyn Write) -> Result<ExperimentReport, CliError> {
+    let spec = spec_from_args(args)?;
+    let bar = !args.quiet && std::io::stderr().is_terminal();
+    let report = run_experiment(&spec, |done, total| {
+        if bar {
+            let width = 40;
+            let filled = done * width / total.max(1);
+            let mut e = std::io::stderr().lock();
+            let _ = write!(
+                e,
+                "\r[{}{}] {done}/{total} trials",
+                "#".repeat(filled),
+                " ".repeat(width - filled)
+            );
+            if done == total {
+                let _ = writeln!(e);
+            }
+            let _ = e.flush();
+        }
+    })?;
+    let write = |path: &PathBuf, text: String| {
+        std::fs::write(path, text).map_err(|source| CliError::Write {
+            path: path.display().to_string(),
+            source,
+        })
+    };
+    let stdout_err = |source| CliError::Write {
+        path: "<output>".to_owned(),
+        source,
+    };
+    write!(out, "{}", render_table(&report)).map_err(stdout_err)?;
+    if let Some(p) = &args.json {
+        write(p, to_json(&report, true))?;
+    }
+    if let Some(p) = &args.markdown {
+        write(p, render_markdown(&report))?;
+    }
+    if let Some(p) = &args.plot {
+        for written in plot_report(&report, &spec.map, &spec.waypoints, p)? {
+            writeln!(out, "wrote {}", written.display()).map_err(stdout_err)?;
+        }
+    }
+    Ok(report)
+}
