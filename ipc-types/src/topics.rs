@@ -107,7 +107,15 @@ impl Topic {
                 max_publishers: 2,
                 max_subscribers: 8,
             },
-            Topic::Scan | Topic::Gnss | Topic::Pose | Topic::CmdVel | Topic::GroundTruth => Qos {
+            // A restarted estimator re-initialises from the last pose it
+            // published: keep one sample of history.
+            Topic::Pose => Qos {
+                subscriber_buffer: 16,
+                history: 1,
+                max_publishers: 2,
+                max_subscribers: 8,
+            },
+            Topic::Scan | Topic::Gnss | Topic::CmdVel | Topic::GroundTruth => Qos {
                 subscriber_buffer: 16,
                 history: 0,
                 max_publishers: 2,

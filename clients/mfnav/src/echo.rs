@@ -96,7 +96,9 @@ impl Render for VelocityCommand {
 }
 impl Render for NavStatus {
     fn render(&self) -> Value {
-        let state = NavState::from_code(self.state).map(|s| format!("{s:?}")).unwrap_or_default();
+        let state = NavState::from_code(self.state)
+            .map(|s| format!("{s:?}"))
+            .unwrap_or_default();
         json!({"seq": self.header.seq, "stamp_ns": self.header.stamp_ns, "state": state,
                "active_waypoint": self.active_waypoint,
                "distance_to_waypoint": self.distance_to_waypoint,

@@ -50,8 +50,15 @@ fn main() -> anyhow::Result<()> {
                         t.topic.map(|s| format!(", topic {s}")).unwrap_or_default()
                     );
                     for f in &t.fields {
-                        let count = if f.count > 1 { format!("[{}]", f.count) } else { String::new() };
-                        println!("    {:>7}  {}: {}{}", f.offset, f.name, f.element_type, count);
+                        let count = if f.count > 1 {
+                            format!("[{}]", f.count)
+                        } else {
+                            String::new()
+                        };
+                        println!(
+                            "    {:>7}  {}: {}{}",
+                            f.offset, f.name, f.element_type, count
+                        );
                     }
                 }
             }

@@ -28,3 +28,14 @@ pub use ports::{Drained, Publisher, Stack, Subscriber, list_services};
 pub use wait::{Control, LoopEvent, LoopExit, WaitLoop};
 
 pub use ipc_types;
+
+/// Sets up `tracing` for a process: human-readable lines on stderr, level
+/// from `RUST_LOG` (default `info`).
+pub fn init_logging() {
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .try_init();
+}

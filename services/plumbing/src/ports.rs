@@ -93,6 +93,7 @@ impl Stack {
             .map_err(|e| open_error(service, "notifier", e))?;
         Ok(Publisher {
             service: service.to_string(),
+            factory: pubsub,
             port,
             notifier,
             next_seq: Cell::new(0),
@@ -123,6 +124,7 @@ impl Stack {
             .map_err(|e| open_error(service, "listener", e))?;
         Ok(Subscriber {
             service: service.to_string(),
+            factory: pubsub,
             port,
             listener,
             dropped: Cell::new(0),
@@ -220,6 +222,7 @@ pub fn list_services(namespace: &str) -> Result<Vec<String>, PlumbingError> {
 /// A typed publisher with its paired notifier.
 pub struct Publisher<M: Message> {
     service: String,
+    factory: PubSubService<M>,
     port: PubSubPort<M>,
     notifier: Notifier<ipc::Service>,
     next_seq: Cell<u64>,
@@ -263,6 +266,11 @@ impl<M: Message> Publisher<M> {
         self.publish_with(|m| *m = *msg)
     }
 
+    /// Subscribers currently connected to the service.
+    pub fn subscriber_count(&self) -> usize {
+        self.factory.dynamic_config().number_of_subscribers()
+    }
+
     /// Sequence number the next sample will get.
     pub fn next_seq(&self) -> u64 {
         self.next_seq.get()
@@ -286,6 +294,7 @@ pub struct Drained {
 /// A typed subscriber with the listener that wakes its process.
 pub struct Subscriber<M: Message> {
     service: String,
+    factory: PubSubService<M>,
     port: SubPort<M>,
     listener: Listener<ipc::Service>,
     dropped: Cell<u64>,
@@ -354,6 +363,11 @@ impl<M: Message> Subscriber<M> {
             }
             std::hint::spin_loop();
         }
+    }
+
+    /// Publishers currently connected to the service.
+    pub fn publisher_count(&self) -> usize {
+        self.factory.dynamic_config().number_of_publishers()
     }
 
     /// Samples dropped as malformed since the port was created.

@@ -27,6 +27,6 @@ mod trial;
 
 pub use config::{ConfigError, StackConfig, load_toml};
 pub use trial::{
-    Failure, Outcome, TrajectoryPoint, Trial, TrialError, TrialResult, WaypointRecord,
-    waypoint_error_in_true_frame,
+    Failure, INITIAL_COV, Outcome, TrajectoryPoint, Trial, TrialError, TrialResult, WaypointRecord,
+    estimator_seed, navigation_goal, sim_seed, waypoint_error_in_true_frame,
 };
