@@ -420,7 +420,7 @@ pub fn plot_report(
         .iter()
         .filter_map(|r| {
             r.first_trial()
-                .map(|t| (format!("{} (seed {})", r.label(), t.seed), t))
+                .map(|t| (format!("{}, trial 1", r.label()), t))
         })
         .collect();
     let trials: Vec<(&str, &TrialResult)> = labels.iter().map(|(l, t)| (l.as_str(), *t)).collect();

@@ -240,22 +240,25 @@ fn run_mode(
         .collect()
 }
 
-/// The report as pretty JSON: `{"paper", "runs": {"off", "on"}, "seed",
-/// "trials", "waypoint_count"}` (keys sorted, only the modes that ran; a
-/// statistic without samples is `null`). With `include_wall_time = false`
-/// the `wall_time_s` fields (the only non-deterministic ones) are left out,
-/// so the same seed gives byte-identical output.
+thread_local! {
+    static OMIT_WALL_TIME: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// Whether the `wall_time_s` fields are being left out ([`to_json`]).
+pub(crate) fn omit_wall_time(_: &f64) -> bool {
+    OMIT_WALL_TIME.with(|o| o.get())
+}
+
+/// The report as pretty JSON: `{"seed", "trials", "waypoint_count", "runs":
+/// {"on", "off"}, "paper"}` (only the modes that ran; a statistic without
+/// samples is `null`). With `include_wall_time = false` the `wall_time_s`
+/// fields (the only non-deterministic ones) are left out, so the same seed
+/// gives byte-identical output.
 pub fn to_json(report: &ExperimentReport, include_wall_time: bool) -> String {
-    let mut value = serde_json::to_value(report).expect("the report serialises");
-    if !include_wall_time && let Some(runs) = value.get_mut("runs").and_then(|r| r.as_object_mut())
-    {
-        for mode in runs.values_mut() {
-            if let Some(m) = mode.as_object_mut() {
-                m.remove("wall_time_s");
-            }
-        }
-    }
-    let mut s = serde_json::to_string_pretty(&value).expect("a JSON value serialises");
+    OMIT_WALL_TIME.with(|o| o.set(!include_wall_time));
+    let json = serde_json::to_string_pretty(report);
+    OMIT_WALL_TIME.with(|o| o.set(false));
+    let mut s = json.expect("the report serialises");
     s.push('\n');
     s
 }

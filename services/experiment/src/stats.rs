@@ -51,7 +51,8 @@ pub struct ModeReport {
     /// One entry per waypoint of the course, in order.
     pub per_waypoint: Vec<WaypointStats>,
     /// Wall-clock time of this mode's trials, seconds (the only
-    /// non-deterministic field).
+    /// non-deterministic field; [`crate::to_json`] can leave it out).
+    #[serde(default, skip_serializing_if = "crate::run::omit_wall_time")]
     pub wall_time_s: f64,
     /// The trials in trial order. Only the first keeps its trajectory (for
     /// the map figure); the others have it emptied. Not serialised.

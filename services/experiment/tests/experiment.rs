@@ -271,8 +271,10 @@ fn an_unreachable_waypoint_is_a_failure_with_its_reason() {
         !map.is_free(wp.waypoints[1].position),
         "the waypoint is inside the wall"
     );
-    let mut config = StackConfig::default();
-    config.time_limit_s = 60.0;
+    let config = StackConfig {
+        time_limit_s: 60.0,
+        ..StackConfig::default()
+    };
     let spec = ExperimentSpec {
         trials: 2,
         modes: vec![false, true],
