@@ -1,0 +1,169 @@
+"""Opening mfnav services from Python, the way the Rust plumbing does.
+
+- :func:`open_node` creates an iceoryx2 node and removes stale resources of
+  dead nodes first.
+- :class:`Publisher` sends a message and then notifies the paired event
+  service; :class:`Subscriber` owns the listener that wakes the process.
+- :class:`WaitLoop` waits on an iceoryx2 ``WaitSet`` (epoll) with optional
+  deadlines and timers. SIGINT/SIGTERM end the wait. Nothing here sleeps or
+  polls.
+"""
+
+import ctypes
+
+import iceoryx2 as iox2
+
+from . import messages
+from .topics import MAX_NODES_PER_SERVICE, QOS, service_name
+
+
+def open_node(name: str):
+    """An iceoryx2 IPC node named ``name``, after dead-node cleanup."""
+    node = (
+        iox2.NodeBuilder.new()
+        .name(iox2.NodeName.new(name))
+        .create(iox2.ServiceType.Ipc)
+    )
+    node.try_cleanup_dead_nodes()
+    return node
+
+
+def _open_pair(node, namespace: str, msg_type):
+    topic = msg_type.TOPIC
+    if topic is None:
+        raise ValueError(f"{msg_type.__name__} is not a top-level message")
+    qos = QOS[topic]
+    name = iox2.ServiceName.new(service_name(namespace, topic))
+    pubsub = (
+        node.service_builder(name)
+        .publish_subscribe(msg_type)
+        .enable_safe_overflow(True)
+        .subscriber_max_buffer_size(qos.subscriber_buffer)
+        .history_size(qos.history)
+        .max_publishers(qos.max_publishers)
+        .max_subscribers(qos.max_subscribers)
+        .max_nodes(MAX_NODES_PER_SERVICE)
+        .open_or_create()
+    )
+    event = (
+        node.service_builder(name)
+        .event()
+        .max_notifiers(qos.max_publishers + 2)
+        .max_listeners(qos.max_subscribers + 2)
+        .max_nodes(MAX_NODES_PER_SERVICE)
+        .open_or_create()
+    )
+    return pubsub, event, qos
+
+
+class Publisher:
+    """A typed publisher on ``<namespace>/<topic>`` with its notifier.
+
+    Unlike the Rust publisher it does not renumber: the caller sets
+    ``header.seq`` (a third-party driver numbers its own samples).
+    """
+
+    def __init__(self, node, namespace: str, msg_type):
+        self.msg_type = msg_type
+        self.service = service_name(namespace, msg_type.TOPIC)
+        self._pubsub, self._event, _ = _open_pair(node, namespace, msg_type)
+        self._port = self._pubsub.publisher_builder().create()
+        self._notifier = self._event.notifier_builder().create()
+
+    def publish(self, msg) -> None:
+        """Copies ``msg`` into shared memory, sends it, then notifies."""
+        self._port.send_copy(msg)
+        self._notifier.notify()
+
+    def publish_with(self, fill) -> None:
+        """Loans a zeroed sample, lets ``fill(payload)`` write it in place, sends, notifies."""
+        uninit = self._port.loan_uninit()
+        ctypes.memset(uninit.payload_ptr, 0, ctypes.sizeof(self.msg_type))
+        fill(uninit.payload().contents)
+        uninit.assume_init().send()
+        self._notifier.notify()
+
+    def subscriber_count(self) -> int:
+        return self._pubsub.dynamic_config().number_of_subscribers()
+
+
+class Subscriber:
+    """A typed subscriber on ``<namespace>/<topic>`` with its listener."""
+
+    def __init__(self, node, namespace: str, msg_type):
+        self.msg_type = msg_type
+        self.service = service_name(namespace, msg_type.TOPIC)
+        self._pubsub, self._event, qos = _open_pair(node, namespace, msg_type)
+        self._port = (
+            self._pubsub.subscriber_builder()
+            .buffer_size(qos.subscriber_buffer)
+            .create()
+        )
+        self.listener = self._event.listener_builder().create()
+
+    def drain(self):
+        """Every pending sample, oldest first, as copies (the shared-memory
+        samples are released at once, so a slow script holds none)."""
+        out = []
+        while True:
+            sample = self._port.receive()
+            if sample is None:
+                return out
+            msg = self.msg_type()
+            ctypes.memmove(
+                ctypes.addressof(msg), sample.payload_ptr, ctypes.sizeof(msg)
+            )
+            sample.delete()
+            out.append(msg)
+
+    def publisher_count(self) -> int:
+        return self._pubsub.dynamic_config().number_of_publishers()
+
+
+class WaitLoop:
+    """An iceoryx2 ``WaitSet`` over subscribers' listeners and timers.
+
+    ``wait()`` blocks until something happens and returns a list of events
+    ``("ready", sub)``, ``("deadline", sub)`` or ``("timer", index)``; it
+    returns ``None`` on SIGINT/SIGTERM. A ready subscriber's listener is
+    already drained; its samples wait in :meth:`Subscriber.drain`.
+    """
+
+    def __init__(self):
+        self._waitset = iox2.WaitSetBuilder.new().create(iox2.ServiceType.Ipc)
+        self._inputs = []  # (guard, subscriber)
+        self._timers = []
+
+    def input(self, sub: Subscriber, deadline_s: float = None) -> None:
+        if deadline_s is None:
+            guard = self._waitset.attach_notification(sub.listener)
+        else:
+            guard = self._waitset.attach_deadline(
+                sub.listener, iox2.Duration.from_secs_f64(deadline_s)
+            )
+        self._inputs.append((guard, sub))
+
+    def timer(self, period_s: float) -> int:
+        guard = self._waitset.attach_interval(iox2.Duration.from_secs_f64(period_s))
+        self._timers.append(guard)
+        return len(self._timers) - 1
+
+    def wait(self):
+        ids, result = self._waitset.wait_and_process()
+        if result in (
+            iox2.WaitSetRunResult.Interrupt,
+            iox2.WaitSetRunResult.TerminationRequest,
+        ):
+            return None
+        events = []
+        for attachment in ids:
+            for guard, sub in self._inputs:
+                if attachment.has_event_from(guard):
+                    sub.listener.try_wait()
+                    events.append(("ready", sub))
+                elif attachment.has_missed_deadline(guard):
+                    events.append(("deadline", sub))
+            for i, guard in enumerate(self._timers):
+                if attachment.has_event_from(guard):
+                    events.append(("timer", i))
+        return events

@@ -1,0 +1,47 @@
+"""Topic names, service names and per-topic buffer settings.
+
+Mirrors ``ipc-types/src/topics.rs``: every service is ``<namespace>/<topic>``,
+publish-subscribe with safe overflow (a full subscriber buffer drops its oldest
+sample, so a slow or stopped Python script never blocks a Rust publisher),
+and a paired event service of the same name. A Python port opening a service
+must ask for the same limits as the Rust processes, or iceoryx2 refuses it.
+"""
+
+from dataclasses import dataclass
+
+DEFAULT_NAMESPACE = "mfnav"
+#: Nodes that may open one service at once (plumbing's MAX_NODES_PER_SERVICE).
+MAX_NODES_PER_SERVICE = 32
+
+
+@dataclass(frozen=True)
+class Qos:
+    subscriber_buffer: int
+    history: int
+    max_publishers: int
+    max_subscribers: int
+
+
+_DEFAULT = Qos(subscriber_buffer=16, history=0, max_publishers=2, max_subscribers=8)
+
+QOS = {
+    "scan": _DEFAULT,
+    "odom": Qos(64, 0, 2, 8),
+    "gnss": _DEFAULT,
+    "ground_truth": _DEFAULT,
+    "pose": Qos(16, 1, 2, 8),
+    "waypoints": Qos(8, 1, 2, 8),
+    "particles": Qos(2, 1, 2, 4),
+    "cmd_vel": _DEFAULT,
+    "nav_status": Qos(8, 1, 2, 8),
+}
+
+#: All topics, in pipeline order (``Topic::ALL``).
+ALL_TOPICS = list(QOS)
+
+
+def service_name(namespace: str, topic: str) -> str:
+    """The iceoryx2 service name of ``topic`` in ``namespace``."""
+    if topic not in QOS:
+        raise ValueError(f"unknown topic {topic!r}; known: {', '.join(QOS)}")
+    return f"{namespace}/{topic}"

@@ -1,0 +1,1 @@
+//! Recording and replay of an mfnav stack's topics (skeleton).
