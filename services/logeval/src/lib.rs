@@ -1,0 +1,24 @@
+//! Localisation on recorded robot logs (issue 10): the layer between the
+//! pure log tooling of [`mfnav_logs`] and the estimator.
+//!
+//! - [`source`]: a raw log (ROS 1 bag or CARMEN) as scans plus odometry
+//!   ([`source::load_raw_log`]), and the odometry-alone trajectory carried
+//!   into the map frame ([`source::odometry_trajectory`]).
+//! - [`truth`]: the corrected (SLAM) trajectory placed on the raw log's clock
+//!   by matching range readings ([`truth::corrected_trajectory`]).
+//! - [`replay`]: a raw log through [`mfnav_estimation::Estimator`]
+//!   in-process, with CPU time ([`replay::replay`]).
+//! - [`waypoints`]: waypoints where a straight wall is near the corrected
+//!   path, and the feedback ON/OFF comparison in dead-reckoning mode.
+//! - [`cli`]: the `mfnav map build` ([`map_build`]) and `mfnav eval-log`
+//!   ([`eval_log`]) commands with their `clap` argument structs.
+
+#![warn(missing_docs)]
+
+pub mod cli;
+pub mod replay;
+pub mod source;
+pub mod truth;
+pub mod waypoints;
+
+pub use cli::{EvalLogArgs, EvalReport, MapBuildArgs, eval_log, evaluate, map_build};

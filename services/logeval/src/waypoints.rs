@@ -1,0 +1,258 @@
+//! Waypoints on real data: placed along the corrected path where a straight
+//! wall is near, and the paper's feedback ON/OFF comparison in
+//! `dead-reckoning` mode on a replayed log (Table 3 of the paper: the
+//! self-position error at each waypoint, mean and standard deviation over
+//! runs; Table 4: the waypoint estimation error).
+//!
+//! A replayed robot does not steer, so it cannot drive to the corrected
+//! waypoint as the paper's robot does. The waypoints lie on the recorded
+//! path, and waypoint `i` counts as reached when the recorded robot passes
+//! it (its corrected pose is the waypoint's position). If the estimator's
+//! own switching rule has not switched away from it by then, the harness
+//! advances it with [`Estimator::skip_active`]. The errors are taken at
+//! that moment against the corrected pose. The corrected pose only decides
+//! *when* a waypoint is passed; the estimator never sees it.
+
+use mfnav_estimation::{Estimator, EstimatorParams, Mode};
+use mfnav_geom::{Point2, Pose2};
+use mfnav_logs::relations::{RelationParams, pose_at};
+use mfnav_world::{Cell, Constraint, OccupancyGrid, Waypoint, WaypointList, infer_constraint};
+
+use crate::replay::{Replay, replay};
+use crate::source::RawLog;
+use crate::truth::CorrectedPose;
+
+/// How waypoints are placed along the corrected path.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct WaypointGenParams {
+    /// Least path length between two waypoints, metres.
+    pub spacing: f64,
+    /// Accepted distances to the wall, metres.
+    pub min_d: f64,
+    /// See `min_d`.
+    pub max_d: f64,
+    /// Occupied cells within this distance of the nearest wall cell make up
+    /// the wall segment that must be straight, metres.
+    pub segment_radius: f64,
+    /// Largest RMS distance of the segment's cells from their fitted line, metres.
+    pub max_rms: f64,
+    /// Least extent of the segment along its line, metres.
+    pub min_extent: f64,
+    /// At most this many waypoints (0: no limit).
+    pub max_count: usize,
+}
+
+impl Default for WaypointGenParams {
+    fn default() -> Self {
+        Self {
+            spacing: 8.0,
+            min_d: 0.4,
+            max_d: 2.0,
+            segment_radius: 0.75,
+            max_rms: 0.035,
+            min_extent: 1.0,
+            max_count: 0,
+        }
+    }
+}
+
+/// A generated waypoint and where the recorded robot passes it.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct PlacedWaypoint {
+    /// The waypoint (a `Wall` constraint with the measured `d`).
+    pub waypoint: Waypoint,
+    /// Stamp at which the recorded robot is at the waypoint, nanoseconds.
+    pub stamp_ns: u64,
+    /// Index of that corrected pose.
+    pub corrected_index: usize,
+}
+
+/// Fits a line to points: `(point on line, unit direction, rms, extent)`.
+pub fn fit_line(pts: &[Point2]) -> Option<(Point2, Point2, f64, f64)> {
+    if pts.len() < 3 {
+        return None;
+    }
+    let n = pts.len() as f64;
+    let c = pts.iter().fold(Point2::default(), |a, &p| a + p).scale(1.0 / n);
+    let (mut sxx, mut sxy, mut syy) = (0.0, 0.0, 0.0);
+    for p in pts {
+        let d = *p - c;
+        sxx += d.x * d.x;
+        sxy += d.x * d.y;
+        syy += d.y * d.y;
+    }
+    let angle = 0.5 * (2.0 * sxy).atan2(sxx - syy);
+    let dir = Point2::new(angle.cos(), angle.sin());
+    let normal = dir.perp();
+    let rms = (pts.iter().map(|&p| (p - c).dot(normal).powi(2)).sum::<f64>() / n).sqrt();
+    let along: Vec<f64> = pts.iter().map(|&p| (p - c).dot(dir)).collect();
+    let lo = along.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = along.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    Some((c, dir, rms, hi - lo))
+}
+
+/// The straight wall nearest `p` in `map`, if there is one: the distance from
+/// `p` to the line fitted through the centres of the occupied cells around
+/// the nearest occupied cell. `None` when the nearest obstacle is not a
+/// straight wall per `params` or is out of the `[min_d, max_d]` range.
+pub fn measure_wall(map: &OccupancyGrid, p: Point2, params: &WaypointGenParams) -> Option<f64> {
+    let search = params.max_d + 0.1;
+    match infer_constraint(map, p, search) {
+        Constraint::Wall { .. } | Constraint::Corner { .. } => {}
+        Constraint::None => return None,
+    }
+    // Occupied cell centres in range, nearest first.
+    let res = map.resolution;
+    let r = (search + params.segment_radius) / res;
+    let (col, row) = map.cell_of(p)?;
+    let r = r.ceil() as i64;
+    let mut cells = Vec::new();
+    for dr in -r..=r {
+        for dc in -r..=r {
+            let (c, rr) = (col as i64 + dc, row as i64 + dr);
+            if c < 0 || rr < 0 || c >= map.width as i64 || rr >= map.height as i64 {
+                continue;
+            }
+            if map.get(c as usize, rr as usize) == Cell::Occupied {
+                cells.push(map.cell_center(c as usize, rr as usize));
+            }
+        }
+    }
+    let nearest = cells
+        .iter()
+        .copied()
+        .min_by(|a, b| a.distance(p).total_cmp(&b.distance(p)))?;
+    let seg: Vec<Point2> = cells
+        .into_iter()
+        .filter(|c| c.distance(nearest) <= params.segment_radius)
+        .collect();
+    let (c, dir, rms, extent) = fit_line(&seg)?;
+    if rms > params.max_rms || extent < params.min_extent {
+        return None;
+    }
+    let d = (p - c).dot(dir.perp()).abs();
+    (params.min_d..=params.max_d).contains(&d).then_some(d)
+}
+
+/// Waypoints along the corrected path (see the module documentation): one
+/// at the first corrected pose at least `spacing` metres of path after the
+/// previous waypoint whose nearest obstacle is a straight wall.
+pub fn generate_waypoints(
+    map: &OccupancyGrid,
+    corrected: &[CorrectedPose],
+    params: &WaypointGenParams,
+) -> Vec<PlacedWaypoint> {
+    let mut out: Vec<PlacedWaypoint> = Vec::new();
+    let mut since = 0.0;
+    for (i, c) in corrected.iter().enumerate() {
+        if i > 0 {
+            since += c.pose.position().distance(corrected[i - 1].pose.position());
+        }
+        if i == 0 || since < params.spacing {
+            continue;
+        }
+        if params.max_count > 0 && out.len() >= params.max_count {
+            break;
+        }
+        let p = c.pose.position();
+        if let Some(d) = measure_wall(map, p, params) {
+            out.push(PlacedWaypoint {
+                waypoint: Waypoint {
+                    position: p,
+                    constraint: Constraint::Wall { d },
+                },
+                stamp_ns: c.stamp_ns,
+                corrected_index: i,
+            });
+            since = 0.0;
+        }
+    }
+    out
+}
+
+/// The waypoint list for the estimator.
+pub fn waypoint_list(placed: &[PlacedWaypoint]) -> WaypointList {
+    WaypointList {
+        frame: "map".into(),
+        switch_radius: mfnav_world::DEFAULT_SWITCH_RADIUS,
+        waypoints: placed.iter().map(|p| p.waypoint).collect(),
+    }
+}
+
+/// Errors at one waypoint of one run.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct WaypointError {
+    /// Self-position error when the robot passes the waypoint, metres.
+    pub pose: f64,
+    /// Waypoint estimation error: the corrected waypoint carried from the
+    /// believed frame into the true frame, against the nominal one, metres.
+    pub waypoint: f64,
+    /// The estimator had already switched away by itself.
+    pub switched_by_estimator: bool,
+}
+
+/// One replay with waypoints.
+#[derive(Debug, Clone)]
+pub struct WaypointRun {
+    /// Per waypoint errors (in order; `None` if the log ended before it).
+    pub errors: Vec<Option<WaypointError>>,
+    /// The replay's trajectory and counters.
+    pub replay: Replay,
+}
+
+/// Replays `log` from corrected pose `corrected[0]` (its raw scan) to the raw
+/// scan of the last waypoint, with the waypoints, and records the errors at
+/// each waypoint. `params.mode` is used as given (the comparison uses
+/// `dead-reckoning`).
+pub fn run_with_waypoints(
+    log: &RawLog,
+    corrected: &[CorrectedPose],
+    placed: &[PlacedWaypoint],
+    params: &EstimatorParams,
+    map: Option<OccupancyGrid>,
+    initial_cov: [[f64; 3]; 3],
+    seed: u64,
+) -> anyhow::Result<WaypointRun> {
+    let start = corrected.first().ok_or_else(|| anyhow::anyhow!("no corrected poses"))?;
+    let end = placed.last().map_or(start.raw_index + 1, |p| {
+        corrected[p.corrected_index].raw_index + 1
+    });
+    let map = if params.mode == Mode::LidarMap { map } else { None };
+    let mut est = Estimator::new(
+        params.clone(),
+        map,
+        waypoint_list(placed),
+        start.pose,
+        initial_cov,
+        seed,
+    )?;
+    let mut errors: Vec<Option<WaypointError>> = vec![None; placed.len()];
+    let mut next = 0usize;
+    let rp = replay(log, start.raw_index..end, &mut est, |est, report| {
+        while next < placed.len() && placed[next].stamp_ns <= report.stamp_ns {
+            let truth = corrected[placed[next].corrected_index].pose;
+            let believed = est.pose().mean;
+            let state = est.waypoints()[next];
+            let in_true = truth.compose(believed.inverse()).transform_point(state.corrected.mean);
+            let switched = est.active_index() > next;
+            errors[next] = Some(WaypointError {
+                pose: believed.position().distance(truth.position()),
+                waypoint: in_true.distance(placed[next].waypoint.position),
+                switched_by_estimator: switched,
+            });
+            if est.active_index() == next {
+                est.skip_active();
+            }
+            next += 1;
+        }
+    });
+    Ok(WaypointRun {
+        errors,
+        replay: rp,
+    })
+}
+
+/// The pose of a trajectory at `t` (interpolated), for error lookups.
+pub fn lookup(traj: &[(u64, Pose2)], t: u64) -> Option<Pose2> {
+    pose_at(traj, t, &RelationParams::default())
+}
