@@ -12,6 +12,8 @@
 //! A corner waypoint (Fig. 3) fits a second, roughly perpendicular line to
 //! the nearest points off the first one and solves for the point `d_x` from
 //! the wall whose normal is closer to the map x axis and `d_y` from the other.
+//! A measurement whose implied pose correction is implausible for the pose
+//! uncertainty is rejected (see [`measure`]).
 //!
 //! All geometry here is in the *believed* map frame: the scan is transformed
 //! with the current pose estimate.
@@ -42,13 +44,16 @@ pub enum NoMeasurement {
     /// The geometry does not decide the answer: the robot is on the fitted
     /// line, or a corner's walls are both at about 45 degrees to the axes.
     Ambiguous,
-    /// A corner's two lines are not roughly perpendicular.
+    /// No two of the lines near a corner waypoint are roughly perpendicular.
     NotPerpendicular,
+    /// The measured position implies a pose correction beyond
+    /// `gate_sigmas` of the pose uncertainty: most likely the wrong wall.
+    Implausible,
 }
 
 impl NoMeasurement {
     /// Every reason, in a fixed order (for counters).
-    pub const ALL: [NoMeasurement; 9] = [
+    pub const ALL: [NoMeasurement; 10] = [
         NoMeasurement::NoActiveWaypoint,
         NoMeasurement::NoConstraint,
         NoMeasurement::TooFar,
@@ -58,6 +63,7 @@ impl NoMeasurement {
         NoMeasurement::NotStraight,
         NoMeasurement::Ambiguous,
         NoMeasurement::NotPerpendicular,
+        NoMeasurement::Implausible,
     ];
     /// Position in [`NoMeasurement::ALL`].
     pub fn index(self) -> usize {
@@ -124,11 +130,23 @@ impl WallMeasurement {
 }
 
 /// Measures the position of `waypoint` from scan `points` (believed map
-/// frame), the robot being at `robot` (believed map frame).
+/// frame), the robot being at `robot` (believed map frame) with position
+/// covariance `pose_cov`.
+///
+/// The pose covariance sets how far from the waypoint the walls are looked
+/// for (`search_sigmas`) and gates the result: a measured `D` whose shift
+/// from the nominal waypoint, along the constrained directions, is beyond
+/// `gate_sigmas` standard deviations of `pose_cov + gate_floor^2 I` is
+/// rejected as [`NoMeasurement::Implausible`] (a wrong wall, not a pose
+/// error). For a corner, up to four line segments nearest the waypoint are
+/// fitted and the roughly perpendicular pair with the smallest such shift
+/// is taken, so a parallel corridor wall that happens to be nearer than the
+/// end wall does not hide the corner.
 pub fn measure<R: Rng + ?Sized>(
     points: &[Point2],
     waypoint: &Waypoint,
     robot: Point2,
+    pose_cov: [[f64; 2]; 2],
     p: &WaypointParams,
     rng: &mut R,
 ) -> Result<WallMeasurement, NoMeasurement> {
@@ -144,7 +162,9 @@ pub fn measure<R: Rng + ?Sized>(
     if points.is_empty() {
         return Err(NoMeasurement::NoScanPoints);
     }
-    let radius = reach + p.search_margin;
+    let pc = sanitize_cov(pose_cov);
+    let sigma_max = largest_sigma(pc);
+    let radius = reach + p.search_margin + p.search_sigmas * sigma_max;
     let cand: Vec<Point2> = points
         .iter()
         .copied()
@@ -153,14 +173,24 @@ pub fn measure<R: Rng + ?Sized>(
     if cand.is_empty() {
         return Err(NoMeasurement::NoWallNear);
     }
-    let first = fit_nearest_segment(&cand, w, robot, p, rng)?;
+    let floor2 = p.gate_floor * p.gate_floor + p.measurement_sigma * p.measurement_sigma;
+    let gate_cov = [[pc[0][0] + floor2, pc[0][1]], [pc[1][0], pc[1][1] + floor2]];
     let sigma2 = p.measurement_sigma * p.measurement_sigma;
     match waypoint.constraint {
         Constraint::Wall { d } => {
+            let first = fit_nearest_segment(&cand, w, robot, p, rng)?;
             let s = first.signed_distance(w);
             let foot = w - first.normal.scale(s);
             let measured = foot + first.normal.scale(d);
             let n = first.normal;
+            // One constrained direction: the shift along the normal.
+            let r = n.dot(measured - w);
+            let var = n.x * n.x * gate_cov[0][0]
+                + 2.0 * n.x * n.y * gate_cov[0][1]
+                + n.y * n.y * gate_cov[1][1];
+            if r * r > p.gate_sigmas * p.gate_sigmas * var {
+                return Err(NoMeasurement::Implausible);
+            }
             Ok(WallMeasurement {
                 measured,
                 foot,
@@ -172,64 +202,148 @@ pub fn measure<R: Rng + ?Sized>(
             })
         }
         Constraint::Corner { d_x, d_y } => {
-            let off = 3.0 * p.inlier_dist;
-            let rest: Vec<Point2> = cand
-                .iter()
-                .copied()
-                .filter(|q| first.signed_distance(*q).abs() > off)
-                .collect();
-            if rest.len() < p.min_points {
-                return Err(NoMeasurement::TooFewPoints);
+            let (lines, err) = candidate_lines(&cand, w, robot, p, rng, 4);
+            if lines.len() < 2 {
+                return Err(match (lines.len(), err) {
+                    (0, Some(e)) => e,
+                    _ => NoMeasurement::TooFewPoints,
+                });
             }
-            let second = fit_nearest_segment(&rest, w, robot, p, rng)?;
-            if first.normal.dot(second.normal).abs() > p.corner_tolerance.sin() {
-                return Err(NoMeasurement::NotPerpendicular);
+            let mut best: Option<(f64, WallMeasurement)> = None;
+            let mut reason = NoMeasurement::NotPerpendicular;
+            for i in 0..lines.len() {
+                for j in i + 1..lines.len() {
+                    let (a, b) = (lines[i], lines[j]);
+                    if a.normal.dot(b.normal).abs() > p.corner_tolerance.sin() {
+                        continue;
+                    }
+                    let (ax, bx) = (a.normal.x.abs(), b.normal.x.abs());
+                    if (ax - bx).abs() < 0.1 {
+                        reason = NoMeasurement::Ambiguous;
+                        continue;
+                    }
+                    let (lx, ly) = if ax > bx { (a, b) } else { (b, a) };
+                    let Some(m) = corner(lx, ly, d_x, d_y, sigma2) else {
+                        reason = NoMeasurement::Ambiguous;
+                        continue;
+                    };
+                    let c = m.measured - w;
+                    let m2 = mahalanobis_sq(c, gate_cov);
+                    if m2 > p.gate_sigmas * p.gate_sigmas {
+                        reason = NoMeasurement::Implausible;
+                        continue;
+                    }
+                    if best.as_ref().is_none_or(|(b, _)| m2 < *b) {
+                        best = Some((m2, m));
+                    }
+                }
             }
-            let (ax, bx) = (first.normal.x.abs(), second.normal.x.abs());
-            if (ax - bx).abs() < 0.1 {
-                return Err(NoMeasurement::Ambiguous);
-            }
-            let (lx, ly) = if ax > bx {
-                (first, second)
-            } else {
-                (second, first)
-            };
-            // n_i . D = n_i . point_i + d_i for both walls.
-            let (n1, n2) = (lx.normal, ly.normal);
-            let r1 = n1.dot(lx.point) + d_x;
-            let r2 = n2.dot(ly.point) + d_y;
-            let det = n1.cross(n2);
-            if det.abs() < 1e-6 {
-                return Err(NoMeasurement::Ambiguous);
-            }
-            let measured =
-                Point2::new((r1 * n2.y - r2 * n1.y) / det, (n1.x * r2 - n2.x * r1) / det);
-            let c1 = n1.dot(lx.point);
-            let c2 = n2.dot(ly.point);
-            let foot = Point2::new((c1 * n2.y - c2 * n1.y) / det, (n1.x * c2 - n2.x * c1) / det);
-            let info = |n: Point2| [[n.x * n.x, n.x * n.y], [n.x * n.y, n.y * n.y]];
-            let (i1, i2) = (info(n1), info(n2));
-            Ok(WallMeasurement {
-                measured,
-                foot,
-                constraints: vec![
-                    WallConstraint { line: lx, d: d_x },
-                    WallConstraint { line: ly, d: d_y },
-                ],
-                information: [
-                    [
-                        (i1[0][0] + i2[0][0]) / sigma2,
-                        (i1[0][1] + i2[0][1]) / sigma2,
-                    ],
-                    [
-                        (i1[1][0] + i2[1][0]) / sigma2,
-                        (i1[1][1] + i2[1][1]) / sigma2,
-                    ],
-                ],
-            })
+            best.map(|(_, m)| m).ok_or(reason)
         }
         Constraint::None => Err(NoMeasurement::NoConstraint),
     }
+}
+
+/// The corner point `d_x` from wall `lx` and `d_y` from wall `ly` on their
+/// free sides: `n_i . D = n_i . point_i + d_i` for both walls.
+fn corner(lx: LineFit, ly: LineFit, d_x: f64, d_y: f64, sigma2: f64) -> Option<WallMeasurement> {
+    let (n1, n2) = (lx.normal, ly.normal);
+    let det = n1.cross(n2);
+    if det.abs() < 1e-6 {
+        return None;
+    }
+    let solve = |r1: f64, r2: f64| {
+        Point2::new((r1 * n2.y - r2 * n1.y) / det, (n1.x * r2 - n2.x * r1) / det)
+    };
+    let (c1, c2) = (n1.dot(lx.point), n2.dot(ly.point));
+    let measured = solve(c1 + d_x, c2 + d_y);
+    let foot = solve(c1, c2);
+    let info = |n: Point2| [[n.x * n.x, n.x * n.y], [n.x * n.y, n.y * n.y]];
+    let (i1, i2) = (info(n1), info(n2));
+    Some(WallMeasurement {
+        measured,
+        foot,
+        constraints: vec![
+            WallConstraint { line: lx, d: d_x },
+            WallConstraint { line: ly, d: d_y },
+        ],
+        information: [
+            [
+                (i1[0][0] + i2[0][0]) / sigma2,
+                (i1[0][1] + i2[0][1]) / sigma2,
+            ],
+            [
+                (i1[1][0] + i2[1][0]) / sigma2,
+                (i1[1][1] + i2[1][1]) / sigma2,
+            ],
+        ],
+    })
+}
+
+/// Up to `max` straight segments nearest `w`, nearest first: grow and fit the
+/// segment at the nearest remaining point, then drop the points on that line
+/// (or, if it did not fit, the segment's points) and repeat. Also returns
+/// the first fitting failure.
+fn candidate_lines<R: Rng + ?Sized>(
+    cand: &[Point2],
+    w: Point2,
+    robot: Point2,
+    p: &WaypointParams,
+    rng: &mut R,
+    max: usize,
+) -> (Vec<LineFit>, Option<NoMeasurement>) {
+    let mut rest = cand.to_vec();
+    let mut lines = Vec::new();
+    let mut first_err = None;
+    for _ in 0..2 * max {
+        if lines.len() >= max || rest.len() < p.min_points.max(2) {
+            break;
+        }
+        match fit_nearest_segment(&rest, w, robot, p, rng) {
+            Ok(l) => {
+                let off = 3.0 * p.inlier_dist;
+                rest.retain(|q| l.signed_distance(*q).abs() > off);
+                lines.push(l);
+            }
+            Err(e) => {
+                first_err.get_or_insert(e);
+                let Some(near) = rest
+                    .iter()
+                    .copied()
+                    .min_by(|a, b| a.distance(w).total_cmp(&b.distance(w)))
+                else {
+                    break;
+                };
+                rest.retain(|q| q.distance(near) > p.segment_radius);
+            }
+        }
+    }
+    (lines, first_err)
+}
+
+fn sanitize_cov(c: [[f64; 2]; 2]) -> [[f64; 2]; 2] {
+    let ok = c.iter().flatten().all(|v| v.is_finite()) && c[0][0] >= 0.0 && c[1][1] >= 0.0;
+    if ok {
+        let o = 0.5 * (c[0][1] + c[1][0]);
+        [[c[0][0], o], [o, c[1][1]]]
+    } else {
+        [[0.0; 2]; 2]
+    }
+}
+
+fn largest_sigma(c: [[f64; 2]; 2]) -> f64 {
+    let (a, b, d) = (c[0][0], c[0][1], c[1][1]);
+    let tr = 0.5 * (a + d);
+    let disc = (0.25 * (a - d) * (a - d) + b * b).sqrt();
+    (tr + disc).max(0.0).sqrt()
+}
+
+fn mahalanobis_sq(v: Point2, c: [[f64; 2]; 2]) -> f64 {
+    let det = c[0][0] * c[1][1] - c[0][1] * c[1][0];
+    if det <= 0.0 {
+        return f64::INFINITY;
+    }
+    (c[1][1] * v.x * v.x - 2.0 * c[0][1] * v.x * v.y + c[0][0] * v.y * v.y) / det
 }
 
 /// Grows the wall segment around the point of `cand` nearest `w` and fits

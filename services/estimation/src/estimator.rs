@@ -212,7 +212,7 @@ pub struct Counters {
     pub measurements: u64,
     /// Cycles without measurement, per reason, indexed by
     /// [`NoMeasurement::index`].
-    pub no_measurement: [u64; 9],
+    pub no_measurement: [u64; 10],
     /// Feedback applications to the pose filter.
     pub feedback_applied: u64,
     /// Waypoints reached.
@@ -504,14 +504,6 @@ impl Estimator {
         [[c[0][0], c[0][1]], [c[1][0], c[1][1]]]
     }
 
-    /// Standard deviation of the position along its most uncertain axis.
-    fn pose_sigma_max(&self) -> f64 {
-        let c = self.pose_cov_xy();
-        let m = Matrix2::new(c[0][0], c[0][1], c[1][0], c[1][1]);
-        let e = m.symmetric_eigenvalues();
-        e[0].max(e[1]).max(0.0).sqrt()
-    }
-
     /// The parameters in force.
     pub fn params(&self) -> &EstimatorParams {
         &self.params
@@ -759,9 +751,14 @@ impl Estimator {
                 Err(NoMeasurement::TooFar)
             } else {
                 let pts = scan.points_in_frame(believed);
-                let mut wpar = self.params.waypoint.clone();
-                wpar.search_margin += wpar.search_sigmas * self.pose_sigma_max();
-                constraint::measure(&pts, &wp, believed.position(), &wpar, &mut self.ransac_rng)
+                constraint::measure(
+                    &pts,
+                    &wp,
+                    believed.position(),
+                    self.pose_cov_xy(),
+                    &self.params.waypoint,
+                    &mut self.ransac_rng,
+                )
             }
         } else {
             Err(NoMeasurement::NoActiveWaypoint)

@@ -112,13 +112,17 @@ impl Default for PoseFilterParams {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct MotionParams {
-    /// Rotation noise from rotation (AMCL `odom_alpha1`). Default 0.005
-    /// (a fibre-optic gyro: heading drift is small).
+    /// Rotation noise from rotation (AMCL `odom_alpha1`). Default 0.002 (a
+    /// fibre-optic gyro: heading drift is small; AMCL's generic 0.2 would
+    /// turn every corner into a 0.7 rad spread).
     pub alpha1: f64,
     /// Rotation noise from translation, rad^2/m^2 (AMCL `odom_alpha2`).
-    /// Default 0.0005.
+    /// Default 0.0002.
     pub alpha2: f64,
-    /// Translation noise from translation (AMCL `odom_alpha3`). Default 0.02.
+    /// Translation noise from translation (AMCL `odom_alpha3`). Default 0.2,
+    /// AMCL's: it has to cover the wheel-scale error of a wheelchair (a few
+    /// per cent, systematic), which independent per-step noise only covers
+    /// when generous.
     pub alpha3: f64,
     /// Translation noise from rotation, m^2/rad^2 (AMCL `odom_alpha4`).
     /// Default 0.005.
@@ -149,9 +153,9 @@ pub struct MotionParams {
 impl Default for MotionParams {
     fn default() -> Self {
         Self {
-            alpha1: 0.005,
-            alpha2: 0.0005,
-            alpha3: 0.02,
+            alpha1: 0.002,
+            alpha2: 0.0002,
+            alpha3: 0.2,
             alpha4: 0.005,
             update_min_d: 0.2,
             update_min_a: std::f64::consts::PI / 6.0,
@@ -279,6 +283,14 @@ pub struct WaypointParams {
     /// No measurement while the believed robot is farther than this from the
     /// waypoint, metres. Default 6.0.
     pub max_robot_distance: f64,
+    /// Plausibility gate: a measured `D` farther from the nominal waypoint,
+    /// along the constrained directions, than this many standard deviations
+    /// of the pose uncertainty (plus `gate_floor`) is rejected. Default 4.0.
+    pub gate_sigmas: f64,
+    /// Standard deviation added to the pose uncertainty in the gate, so that
+    /// an over-confident pose filter still accepts corrections, metres.
+    /// Default 0.5.
+    pub gate_floor: f64,
 }
 
 impl Default for WaypointParams {
@@ -298,6 +310,8 @@ impl Default for WaypointParams {
             ransac_iterations: 40,
             corner_tolerance: 0.35,
             max_robot_distance: 6.0,
+            gate_sigmas: 4.0,
+            gate_floor: 0.5,
         }
     }
 }

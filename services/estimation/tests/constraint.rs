@@ -7,6 +7,9 @@ use mfnav_estimation::{NoMeasurement, WaypointParams, constraint::measure};
 use mfnav_geom::{Point2, Pose2};
 use mfnav_world::{Constraint, Waypoint};
 
+/// A pose covariance large enough that the plausibility gate never fires.
+const BIG: [[f64; 2]; 2] = [[4.0, 0.0], [0.0, 4.0]];
+
 fn points(world: &World, robot: Pose2, noise: f64, seed: u64) -> Vec<Point2> {
     let cfg = ScanCfg {
         noise,
@@ -50,6 +53,7 @@ fn straight_wall_recovers_known_lateral_offset() {
         &pts,
         &wp,
         believed.position(),
+        BIG,
         &WaypointParams::default(),
         &mut rng(1),
     )
@@ -76,6 +80,7 @@ fn waypoint_inside_the_wall_is_pulled_to_the_free_side() {
         &pts,
         &wall_wp(10.0, 1.0, 1.0),
         believed.position(),
+        BIG,
         &WaypointParams::default(),
         &mut rng(1),
     )
@@ -109,6 +114,7 @@ fn slanted_wall_offset_is_along_its_normal() {
         &pts,
         &wp,
         believed.position(),
+        BIG,
         &WaypointParams::default(),
         &mut rng(1),
     )
@@ -128,6 +134,7 @@ fn noisy_wall_is_still_measured_to_centimetres() {
         &pts,
         &wall_wp(10.0, 1.0, 1.0),
         believed.position(),
+        BIG,
         &WaypointParams::default(),
         &mut rng(2),
     )
@@ -149,6 +156,7 @@ fn wall_with_a_gap_is_measured_from_the_remaining_points() {
         &pts,
         &wall_wp(10.0, 1.0, 1.0),
         believed.position(),
+        BIG,
         &WaypointParams::default(),
         &mut rng(4),
     )
@@ -175,6 +183,7 @@ fn corner_recovers_both_offsets() {
         &pts,
         &wp,
         believed.position(),
+        BIG,
         &WaypointParams::default(),
         &mut rng(5),
     )
@@ -211,6 +220,7 @@ fn corner_distances_are_assigned_by_normal_direction() {
         &pts,
         &wp,
         truth.position(),
+        BIG,
         &WaypointParams::default(),
         &mut rng(5),
     )
@@ -227,6 +237,7 @@ fn no_wall_gives_no_measurement_with_reason() {
         &pts,
         &wall_wp(10.0, 1.0, 1.0),
         robot.position(),
+        BIG,
         &WaypointParams::default(),
         &mut rng(1),
     );
@@ -235,6 +246,7 @@ fn no_wall_gives_no_measurement_with_reason() {
         &[],
         &wall_wp(10.0, 1.0, 1.0),
         robot.position(),
+        BIG,
         &WaypointParams::default(),
         &mut rng(1),
     );
@@ -244,6 +256,7 @@ fn no_wall_gives_no_measurement_with_reason() {
         &pts,
         &wall_wp(10.0, 1.0, 1.0),
         far.position(),
+        BIG,
         &WaypointParams::default(),
         &mut rng(1),
     );
@@ -256,6 +269,7 @@ fn no_wall_gives_no_measurement_with_reason() {
         &pts,
         &none,
         robot.position(),
+        BIG,
         &WaypointParams::default(),
         &mut rng(1),
     );
@@ -283,6 +297,7 @@ fn clutter_is_not_straight() {
         &pts,
         &wall_wp(10.0, 1.0, 1.0),
         robot.position(),
+        BIG,
         &WaypointParams::default(),
         &mut rng(1),
     );
@@ -308,6 +323,7 @@ fn corner_without_second_wall_is_rejected() {
         &pts,
         &wp,
         robot.position(),
+        BIG,
         &WaypointParams::default(),
         &mut rng(1),
     );
@@ -330,6 +346,7 @@ fn corner_with_parallel_walls_is_not_perpendicular() {
         &pts,
         &wp,
         robot.position(),
+        BIG,
         &WaypointParams::default(),
         &mut rng(1),
     );
