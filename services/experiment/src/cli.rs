@@ -54,10 +54,24 @@ pub struct ExperimentArgs {
     /// Start pose `X,Y,YAW` (metres, radians) for `--map`.
     #[arg(long, requires = "map", allow_hyphen_values = true)]
     pub start: Option<String>,
-    /// Self-position correction.
-    #[arg(long, value_enum, default_value = "dead-reckoning")]
-    pub localization: LocalizationArg,
-    /// Sim-time limit per trial, seconds (0: from the course length).
+    /// Self-position correction (default: the configuration's, which
+    /// defaults to dead reckoning).
+    #[arg(long, value_enum)]
+    pub localization: Option<LocalizationArg>,
+    /// Stack configuration TOML (`[sim]`, `[estimator]`, `[planner]`,
+    /// `time_limit_s`); default: the built-in defaults. The other options
+    /// override it.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Dead-reckoning noise profile by name (from `--noise-profiles`);
+    /// default: the configuration's (the paper's calibration).
+    #[arg(long)]
+    pub noise: Option<String>,
+    /// The noise profile file `--noise` picks from.
+    #[arg(long, default_value = "deploy/noise-profiles.toml")]
+    pub noise_profiles: PathBuf,
+    /// Sim-time limit per trial, seconds (0: from the configuration, whose
+    /// 0 means a limit from the course length).
     #[arg(long, default_value_t = 0.0)]
     pub time_limit: f64,
     /// Write the report as JSON here.
@@ -84,7 +98,10 @@ impl Default for ExperimentArgs {
             map: None,
             waypoints: None,
             start: None,
-            localization: LocalizationArg::DeadReckoning,
+            localization: None,
+            config: None,
+            noise: None,
+            noise_profiles: PathBuf::from("deploy/noise-profiles.toml"),
             time_limit: 0.0,
             json: None,
             plot: None,
@@ -143,6 +160,14 @@ pub fn spec_from_args(args: &ExperimentArgs) -> Result<ExperimentSpec, CliError>
             .map_err(|e| CliError::Input(e.to_string()))?;
         spec.start = parse_start(start)?;
     }
+    if let Some(path) = &args.config {
+        spec.config = mfnav_trial::load_toml(path).map_err(|e| CliError::Input(e.to_string()))?;
+    }
+    if let Some(name) = &args.noise {
+        spec.config.sim.noise = mfnav_sim::NoiseProfiles::load(&args.noise_profiles)
+            .and_then(|p| p.get(name))
+            .map_err(|e| CliError::Input(e.to_string()))?;
+    }
     spec.trials = args.trials;
     spec.threads = args.threads;
     spec.modes = match args.feedback {
@@ -150,11 +175,15 @@ pub fn spec_from_args(args: &ExperimentArgs) -> Result<ExperimentSpec, CliError>
         FeedbackArg::Off => vec![false],
         FeedbackArg::Both => vec![false, true],
     };
-    spec.config.estimator.mode = match args.localization {
-        LocalizationArg::DeadReckoning => Mode::DeadReckoning,
-        LocalizationArg::LidarMap => Mode::LidarMap,
-    };
-    spec.config.time_limit_s = args.time_limit;
+    if let Some(l) = args.localization {
+        spec.config.estimator.mode = match l {
+            LocalizationArg::DeadReckoning => Mode::DeadReckoning,
+            LocalizationArg::LidarMap => Mode::LidarMap,
+        };
+    }
+    if args.time_limit > 0.0 {
+        spec.config.time_limit_s = args.time_limit;
+    }
     Ok(spec)
 }
 
