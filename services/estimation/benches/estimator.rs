@@ -190,3 +190,71 @@ fn waypoint_measurement_and_feedback(bencher: Bencher) {
         black_box(est.on_scan(&s))
     });
 }
+
+#[divan::bench]
+fn full_lidar_map_cycle(bencher: Bencher) {
+    // One estimator cycle in lidar-map mode with the defaults (2000
+    // particles, 60 of 1081 beams, waypoint measurement and feedback): odom
+    // past the update threshold, then the scan.
+    let wps = WaypointList {
+        frame: "map".into(),
+        switch_radius: 0.25,
+        waypoints: vec![Waypoint {
+            position: Point2::new(5.0, 1.0),
+            constraint: Constraint::Wall { d: 1.0 },
+        }],
+    };
+    let params = EstimatorParams {
+        mode: mfnav_estimation::Mode::LidarMap,
+        ..EstimatorParams::default()
+    };
+    let mut est = Estimator::new(
+        params,
+        Some(room()),
+        wps,
+        Pose2::new(4.0, 2.0, 0.0),
+        [[0.01, 0.0, 0.0], [0.0, 0.01, 0.0], [0.0, 0.0, 0.001]],
+        4,
+    )
+    .unwrap();
+    let beams = 1081;
+    let inc = 270f32.to_radians() / (beams - 1) as f32;
+    let amin = -135f32.to_radians();
+    // The wall y = 0 two metres to the right, the rest far.
+    let ranges: Vec<f32> = (0..beams)
+        .map(|i| {
+            let a = amin + i as f32 * inc;
+            if a.sin() < -0.07 {
+                -2.0 / a.sin()
+            } else {
+                20.0
+            }
+        })
+        .collect();
+    let mut t = 0u64;
+    let mut x = 4.0;
+    est.on_odom(&OdomSample {
+        stamp_ns: t,
+        pose: Pose2::new(x, 2.0, 0.0),
+        ..OdomSample::default()
+    });
+    bencher.bench_local(|| {
+        t += 250_000_000;
+        x = if x > 5.0 { 4.0 } else { x + 0.21 };
+        est.on_odom(&OdomSample {
+            stamp_ns: t,
+            pose: Pose2::new(x, 2.0, 0.0),
+            ..OdomSample::default()
+        });
+        let s = Scan {
+            stamp_ns: t,
+            angle_min: amin,
+            angle_increment: inc,
+            range_min: 0.1,
+            range_max: 30.0,
+            ranges: ranges.clone(),
+            ..Scan::default()
+        };
+        black_box(est.on_scan(&s))
+    });
+}
