@@ -5,8 +5,9 @@
 //! cargo run --release -p mfnav-experiment --example experiment -- \
 //!     [--trials N] [--feedback on|off|both] [--seed S] [--threads T]
 //!     [--map MAP.yaml --waypoints WP.yaml --start X,Y,YAW]
+//!     [--config STACK.toml] [--noise PROFILE] [--noise-profiles FILE]
 //!     [--localization dead-reckoning|lidar-map] [--time-limit S]
-//!     [--json PATH] [--plot PATH.svg] [--markdown PATH]
+//!     [--json PATH] [--plot PATH.svg] [--markdown PATH] [--quiet]
 //! ```
 use clap::Parser;
 use mfnav_experiment::{ExperimentArgs, run_cli};
