@@ -178,28 +178,38 @@ pub fn measure<R: Rng + ?Sized>(
     let sigma2 = p.measurement_sigma * p.measurement_sigma;
     match waypoint.constraint {
         Constraint::Wall { d } => {
-            let first = fit_nearest_segment(&cand, w, robot, p, rng)?;
-            let s = first.signed_distance(w);
-            let foot = w - first.normal.scale(s);
-            let measured = foot + first.normal.scale(d);
-            let n = first.normal;
-            // One constrained direction: the shift along the normal.
-            let r = n.dot(measured - w);
-            let var = n.x * n.x * gate_cov[0][0]
-                + 2.0 * n.x * n.y * gate_cov[0][1]
-                + n.y * n.y * gate_cov[1][1];
-            if r * r > p.gate_sigmas * p.gate_sigmas * var {
-                return Err(NoMeasurement::Implausible);
+            // The nearest straight segment that gives a plausible D. A
+            // segment that is not straight (a pedestrian, clutter) is
+            // skipped together with its neighbourhood, so the wall beyond it
+            // can still be measured.
+            let (lines, err) = candidate_lines(&cand, w, robot, p, rng, 3);
+            if lines.is_empty() {
+                return Err(err.unwrap_or(NoMeasurement::TooFewPoints));
             }
-            Ok(WallMeasurement {
-                measured,
-                foot,
-                constraints: vec![WallConstraint { line: first, d }],
-                information: [
-                    [n.x * n.x / sigma2, n.x * n.y / sigma2],
-                    [n.x * n.y / sigma2, n.y * n.y / sigma2],
-                ],
-            })
+            for line in lines {
+                let s = line.signed_distance(w);
+                let foot = w - line.normal.scale(s);
+                let measured = foot + line.normal.scale(d);
+                let n = line.normal;
+                // One constrained direction: the shift along the normal.
+                let r = n.dot(measured - w);
+                let var = n.x * n.x * gate_cov[0][0]
+                    + 2.0 * n.x * n.y * gate_cov[0][1]
+                    + n.y * n.y * gate_cov[1][1];
+                if r * r > p.gate_sigmas * p.gate_sigmas * var {
+                    continue;
+                }
+                return Ok(WallMeasurement {
+                    measured,
+                    foot,
+                    constraints: vec![WallConstraint { line, d }],
+                    information: [
+                        [n.x * n.x / sigma2, n.x * n.y / sigma2],
+                        [n.x * n.y / sigma2, n.y * n.y / sigma2],
+                    ],
+                });
+            }
+            Err(NoMeasurement::Implausible)
         }
         Constraint::Corner { d_x, d_y } => {
             let (lines, err) = candidate_lines(&cand, w, robot, p, rng, 4);

@@ -267,7 +267,9 @@ pub struct WaypointParams {
     pub segment_radius: f64,
     /// Least number of points in a fitted wall segment. Default 6.
     pub min_points: usize,
-    /// Least length of a fitted wall segment, metres. Default 0.3.
+    /// Least length of a fitted wall segment, metres. Default 0.5: the arc
+    /// of a person (radius up to about 0.6 m) stays within `inlier_dist` of
+    /// a chord for less than that, so people do not pass as walls.
     pub min_length: f64,
     /// RANSAC inlier distance, metres. Default 0.05.
     pub inlier_dist: f64,
@@ -303,7 +305,7 @@ impl Default for WaypointParams {
             search_sigmas: 3.0,
             segment_radius: 0.75,
             min_points: 6,
-            min_length: 0.3,
+            min_length: 0.5,
             inlier_dist: 0.05,
             min_inlier_ratio: 0.8,
             max_rms: 0.04,

@@ -278,20 +278,19 @@ fn no_wall_gives_no_measurement_with_reason() {
 
 #[test]
 fn clutter_is_not_straight() {
-    // A ring of posts around the waypoint: points, no wall.
+    // A bush: short twigs in random directions around the waypoint, no wall.
+    use rand::RngExt;
+    let mut r = rng(12);
     let mut world = World::default();
-    for k in 0..16 {
-        let a = k as f64 * std::f64::consts::TAU / 16.0;
-        let c = p(10.0 + 0.9 * a.cos(), 1.0 + 0.9 * a.sin());
-        world = world.boxed(c.x - 0.04, c.y - 0.04, c.x + 0.04, c.y + 0.04);
+    for _ in 0..300 {
+        let c = p(
+            10.0 + r.random_range(-0.8..0.8),
+            1.0 + r.random_range(-0.8..0.8),
+        );
+        let a: f64 = r.random_range(0.0..std::f64::consts::PI);
+        world = world.wall(c, c + p(a.cos(), a.sin()).scale(0.05));
     }
-    // A rough arc near the waypoint.
-    for k in 0..30 {
-        let a = k as f64 * 0.1;
-        let q = p(10.0 + 0.7 * a.cos(), 1.0 + 0.7 * a.sin());
-        world = world.wall(q, q + p(0.03, 0.0));
-    }
-    let robot = Pose2::new(10.0, 1.0, 0.0);
+    let robot = Pose2::new(7.5, 1.0, 0.0);
     let pts = points(&world, robot, 0.0, 1);
     let r = measure(
         &pts,
@@ -351,4 +350,54 @@ fn corner_with_parallel_walls_is_not_perpendicular() {
         &mut rng(1),
     );
     assert_eq!(r.unwrap_err(), NoMeasurement::NotPerpendicular);
+}
+
+/// A pedestrian as a 24-gon of radius `r` around `c`.
+fn pedestrian(mut world: World, c: Point2, r: f64) -> World {
+    for k in 0..24 {
+        let a0 = k as f64 * std::f64::consts::TAU / 24.0;
+        let a1 = (k + 1) as f64 * std::f64::consts::TAU / 24.0;
+        world = world.wall(
+            c + p(a0.cos(), a0.sin()).scale(r),
+            c + p(a1.cos(), a1.sin()).scale(r),
+        );
+    }
+    world
+}
+
+#[test]
+fn a_pedestrian_near_the_waypoint_does_not_act_as_a_wall() {
+    // Wall y = 0, waypoint (10, 1) at d = 1; the belief is 0.3 m off.
+    // Pedestrians between the waypoint and the wall and on the waypoint:
+    // either the wall is still measured correctly or there is no
+    // measurement, never a wrong one.
+    for ped in [p(10.0, 0.5), p(10.0, 1.0), p(9.6, 0.4), p(10.5, 1.5)] {
+        let world = pedestrian(
+            World::default().wall(p(-20.0, 0.0), p(40.0, 0.0)),
+            ped,
+            0.25,
+        );
+        let truth = Pose2::new(7.5, 1.8, 0.0);
+        let believed = Pose2::new(7.5, 2.1, 0.0);
+        let pts = believed_points(&world, truth, believed, 0.01);
+        let r = measure(
+            &pts,
+            &wall_wp(10.0, 1.0, 1.0),
+            believed.position(),
+            BIG,
+            &WaypointParams::default(),
+            &mut rng(8),
+        );
+        match r {
+            Ok(m) => assert!(
+                (m.measured.y - 1.3).abs() < 0.03,
+                "pedestrian at {ped:?}: {:?}",
+                m.measured
+            ),
+            Err(e) => assert!(
+                matches!(e, NoMeasurement::NotStraight | NoMeasurement::TooFewPoints),
+                "pedestrian at {ped:?}: {e:?}"
+            ),
+        }
+    }
 }
