@@ -1,0 +1,357 @@
+//! `mfnav record`: the stack's topics into an MCAP file.
+
+use crate::encode::*;
+use anyhow::Context;
+use iceoryx2::port::listener::Listener;
+use iceoryx2::prelude::ipc;
+use ipc_types::*;
+use mfnav_plumbing::{Control, LoopEvent, Stack, Subscriber, WaitLoop};
+use serde_json::Value;
+use std::collections::BTreeMap;
+use std::io::BufWriter;
+use std::path::PathBuf;
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+
+/// Arguments of `mfnav record`.
+#[derive(clap::Args, Debug, Clone)]
+pub struct RecordArgs {
+    /// Output MCAP file.
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Namespace of the stack.
+    #[arg(long, default_value = DEFAULT_NAMESPACE)]
+    pub namespace: String,
+    /// Topics to record, comma-separated (default: all).
+    #[arg(long, value_delimiter = ',')]
+    pub topics: Vec<String>,
+    /// Stop after this many seconds (default: until SIGINT/SIGTERM).
+    #[arg(long)]
+    pub duration_s: Option<f64>,
+    /// Stop once nothing arrived for this many seconds after the first sample.
+    #[arg(long)]
+    pub idle_stop_s: Option<f64>,
+    /// Stop after this many samples in all.
+    #[arg(long)]
+    pub max_messages: Option<u64>,
+}
+
+/// What a recording holds.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct RecordSummary {
+    /// Samples written per topic.
+    pub per_topic: BTreeMap<String, u64>,
+    /// Malformed samples dropped (failed `validate()`).
+    pub dropped: u64,
+}
+
+/// One sample ready to be written: its raw bytes and its viewer messages.
+struct Pending {
+    raw_channel: u16,
+    seq: u64,
+    stamp_ns: u64,
+    raw: Vec<u8>,
+    viewer: Vec<(u16, Vec<u8>)>,
+}
+
+type Render<M> = fn(&M, &Channels) -> Vec<(u16, Value)>;
+
+/// The channel ids of one topic (plus the shared `/tf`).
+#[derive(Clone, Copy)]
+struct Channels {
+    viewer: u16,
+    tf: u16,
+}
+
+trait AnyTap {
+    fn topic(&self) -> Topic;
+    fn listener(&self) -> &Listener<ipc::Service>;
+    fn drain(&self, out: &mut Vec<Pending>) -> anyhow::Result<()>;
+    fn dropped(&self) -> u64;
+}
+
+struct Tap<M: Message> {
+    sub: Subscriber<M>,
+    raw_channel: u16,
+    channels: Channels,
+    render: Render<M>,
+}
+
+impl<M: Message> AnyTap for Tap<M> {
+    fn topic(&self) -> Topic {
+        M::TOPIC
+    }
+    fn listener(&self) -> &Listener<ipc::Service> {
+        self.sub.listener()
+    }
+    fn drain(&self, out: &mut Vec<Pending>) -> anyhow::Result<()> {
+        self.sub.drain(|m| {
+            let viewer = (self.render)(m, &self.channels)
+                .into_iter()
+                .map(|(ch, v)| (ch, serde_json::to_vec(&v).expect("JSON values serialise")))
+                .collect();
+            out.push(Pending {
+                raw_channel: self.raw_channel,
+                seq: m.header().seq,
+                stamp_ns: m.header().stamp_ns,
+                raw: raw_bytes(m).to_vec(),
+                viewer,
+            });
+        })?;
+        Ok(())
+    }
+    fn dropped(&self) -> u64 {
+        self.sub.dropped()
+    }
+}
+
+/// Causal order of the pipeline: inputs before the outputs computed from them.
+const CAUSAL_ORDER: [Topic; 9] = [
+    Topic::Odom,
+    Topic::Gnss,
+    Topic::GroundTruth,
+    Topic::Scan,
+    Topic::Waypoints,
+    Topic::Pose,
+    Topic::Particles,
+    Topic::CmdVel,
+    Topic::NavStatus,
+];
+
+struct Schemas {
+    raw: BTreeMap<&'static str, u16>,
+}
+
+fn wall_ns() -> u64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map(|d| d.as_nanos() as u64)
+        .unwrap_or(0)
+}
+
+/// Records until a stop condition or SIGINT/SIGTERM; see [`RecordArgs`].
+pub fn record(args: RecordArgs) -> anyhow::Result<()> {
+    let summary = record_with_summary(args)?;
+    let total: u64 = summary.per_topic.values().sum();
+    eprintln!("mfnav record: {total} samples ({:?})", summary.per_topic);
+    Ok(())
+}
+
+/// [`record`], returning what was written.
+pub fn record_with_summary(args: RecordArgs) -> anyhow::Result<RecordSummary> {
+    let topics = crate::parse_topics(&args.topics)?;
+    let file = std::fs::File::create(&args.output)
+        .with_context(|| format!("creating {}", args.output.display()))?;
+    let mut writer = mcap::WriteOptions::new()
+        .compression(None)
+        .profile("")
+        .library(concat!("mfnav-recorder ", env!("CARGO_PKG_VERSION")))
+        .create(BufWriter::new(file))
+        .context("starting the MCAP file")?;
+
+    let stack = Stack::open(&args.namespace, "mfnav-record")?;
+    let scan_schema = writer.add_schema("foxglove.LaserScan", "jsonschema", &foxglove_laser_scan_schema())?;
+    let pif_schema = writer.add_schema("foxglove.PoseInFrame", "jsonschema", &foxglove_pose_in_frame_schema())?;
+    let tf_schema = writer.add_schema("foxglove.FrameTransform", "jsonschema", &foxglove_frame_transform_schema())?;
+    let no_meta = BTreeMap::new();
+    let tf = writer.add_channel(tf_schema, "/tf", "json", &no_meta)?;
+    let mut schemas = Schemas { raw: BTreeMap::new() };
+
+    // Subscribe in causal order reversed, so odometry (what a lockstep driver
+    // counts subscribers on) is opened last, once everything else is.
+    let mut taps: Vec<Box<dyn AnyTap>> = Vec::new();
+    for topic in CAUSAL_ORDER.iter().rev().copied().filter(|t| topics.contains(t)) {
+        let tap: Box<dyn AnyTap> = match topic {
+            Topic::Scan => {
+                let viewer = writer.add_channel(scan_schema, &viewer_topic(topic), "json", &no_meta)?;
+                tap::<LaserScan>(&stack, &mut writer, &mut schemas, viewer, tf, |m, c| {
+                    vec![(c.viewer, scan_json(m))]
+                })?
+            }
+            Topic::Pose => {
+                let viewer = writer.add_channel(pif_schema, &viewer_topic(topic), "json", &no_meta)?;
+                tap::<PoseEstimate>(&stack, &mut writer, &mut schemas, viewer, tf, |m, c| {
+                    let s = m.header.stamp_ns;
+                    vec![
+                        (c.viewer, pose_in_frame_json(s, "map", &m.pose)),
+                        (c.tf, transform_json(s, "map", "base_link", &m.pose)),
+                    ]
+                })?
+            }
+            Topic::GroundTruth => {
+                let viewer = writer.add_channel(pif_schema, &viewer_topic(topic), "json", &no_meta)?;
+                tap::<GroundTruth>(&stack, &mut writer, &mut schemas, viewer, tf, |m, c| {
+                    let s = m.header.stamp_ns;
+                    vec![
+                        (c.viewer, pose_in_frame_json(s, "map", &m.pose)),
+                        (c.tf, transform_json(s, "map", "base_link_truth", &m.pose)),
+                    ]
+                })?
+            }
+            Topic::Odom => own::<Odometry>(&stack, &mut writer, &mut schemas, tf, "mfnav.Odometry")?,
+            Topic::Gnss => own::<GnssFix>(&stack, &mut writer, &mut schemas, tf, "mfnav.GnssFix")?,
+            Topic::Waypoints => own::<WaypointStates>(&stack, &mut writer, &mut schemas, tf, "mfnav.WaypointStates")?,
+            Topic::Particles => own::<ParticleCloud>(&stack, &mut writer, &mut schemas, tf, "mfnav.ParticleCloud")?,
+            Topic::CmdVel => own::<VelocityCommand>(&stack, &mut writer, &mut schemas, tf, "mfnav.VelocityCommand")?,
+            Topic::NavStatus => own::<NavStatus>(&stack, &mut writer, &mut schemas, tf, "mfnav.NavStatus")?,
+        };
+        taps.push(tap);
+    }
+    // Drain order: reversed causal order (taps are already in it); writing
+    // goes in causal order, so an output is never written before the inputs
+    // that were sent before it.
+    let mut summary = RecordSummary::default();
+    let mut last_log_time = 0u64;
+    let mut pass = |writer: &mut mcap::Writer<BufWriter<std::fs::File>>| -> anyhow::Result<u64> {
+        let mut per_tap: Vec<Vec<Pending>> = Vec::with_capacity(taps.len());
+        for tap in &taps {
+            let mut out = Vec::new();
+            tap.drain(&mut out)?;
+            per_tap.push(out);
+        }
+        let mut n = 0;
+        for (tap, pending) in taps.iter().zip(per_tap).rev() {
+            for p in pending {
+                let log_time = wall_ns().max(last_log_time);
+                last_log_time = log_time;
+                let header = |channel_id| mcap::records::MessageHeader {
+                    channel_id,
+                    sequence: p.seq as u32,
+                    log_time,
+                    publish_time: p.stamp_ns,
+                };
+                writer.write_to_known_channel(&header(p.raw_channel), &p.raw)?;
+                for (ch, json) in &p.viewer {
+                    writer.write_to_known_channel(&header(*ch), json)?;
+                }
+                *summary.per_topic.entry(tap.topic().as_str().to_string()).or_default() += 1;
+                n += 1;
+            }
+        }
+        Ok(n)
+    };
+
+    let mut waits = WaitLoop::new();
+    for tap in &taps {
+        waits.input(tap.listener(), None);
+    }
+    waits.timer(Duration::from_millis(100));
+    let started = Instant::now();
+    let mut last_sample: Option<Instant> = None;
+    let mut total = 0u64;
+    let mut failure = None;
+    tracing::info!(namespace = %args.namespace, output = %args.output.display(), "recording");
+    waits.run(|event| {
+        match pass(&mut writer) {
+            Ok(n) => {
+                total += n;
+                if n > 0 {
+                    last_sample = Some(Instant::now());
+                }
+            }
+            Err(e) => {
+                failure = Some(e);
+                return Control::Stop;
+            }
+        }
+        if matches!(event, LoopEvent::Timer(_)) || args.max_messages.is_some() {
+            let timed_out = args
+                .duration_s
+                .is_some_and(|d| started.elapsed().as_secs_f64() >= d);
+            let idle = match (args.idle_stop_s, last_sample) {
+                (Some(d), Some(t)) => t.elapsed().as_secs_f64() >= d,
+                _ => false,
+            };
+            let full = args.max_messages.is_some_and(|m| total >= m);
+            if timed_out || idle || full {
+                return Control::Stop;
+            }
+        }
+        Control::Continue
+    })?;
+    if let Some(e) = failure {
+        return Err(e.context("recording failed"));
+    }
+    pass(&mut writer)?;
+    drop(pass);
+    summary.dropped = taps.iter().map(|t| t.dropped()).sum();
+    writer.finish().context("finishing the MCAP file")?;
+    Ok(summary)
+}
+
+fn tap<M: Message>(
+    stack: &Stack,
+    writer: &mut mcap::Writer<BufWriter<std::fs::File>>,
+    schemas: &mut Schemas,
+    viewer: u16,
+    tf: u16,
+    render: Render<M>,
+) -> anyhow::Result<Box<dyn AnyTap>> {
+    let type_name = <M as Message>::type_name();
+    let raw_schema = match schemas.raw.get(type_name) {
+        Some(id) => *id,
+        None => {
+            let id = writer.add_schema(type_name, RAW_SCHEMA_ENCODING, &layout_of(type_name))?;
+            schemas.raw.insert(type_name, id);
+            id
+        }
+    };
+    let mut meta = BTreeMap::new();
+    meta.insert("mfnav_topic".to_string(), M::TOPIC.as_str().to_string());
+    meta.insert("type_name".to_string(), type_name.to_string());
+    meta.insert("size".to_string(), size_of::<M>().to_string());
+    let raw_channel = writer.add_channel(raw_schema, &raw_topic(M::TOPIC), RAW_ENCODING, &meta)?;
+    Ok(Box::new(Tap::<M> {
+        sub: stack.subscriber::<M>()?,
+        raw_channel,
+        channels: Channels { viewer, tf },
+        render,
+    }))
+}
+
+/// A tap whose viewer channel uses mfnav's own JSON schema, inferred from a
+/// sample with one element in every array.
+fn own<M: Message + OwnSample>(
+    stack: &Stack,
+    writer: &mut mcap::Writer<BufWriter<std::fs::File>>,
+    schemas: &mut Schemas,
+    tf: u16,
+    title: &str,
+) -> anyhow::Result<Box<dyn AnyTap>> {
+    let sample = M::sample().own_json();
+    let schema = writer.add_schema(title, "jsonschema", &own_schema(title, &sample))?;
+    let viewer = writer.add_channel(schema, &viewer_topic(M::TOPIC), "json", &BTreeMap::new())?;
+    tap::<M>(stack, writer, schemas, viewer, tf, |m, c| vec![(c.viewer, M::own_json(m))])
+}
+
+/// A zeroed message with one element in each counted array, for schema inference.
+trait OwnSample: Sized {
+    fn sample() -> Box<Self>;
+    fn own_json(&self) -> Value;
+}
+
+fn zeroed<M: Message>() -> Box<M> {
+    // SAFETY: `Message` guarantees all-zero bytes are a valid value.
+    unsafe { Box::<M>::new_zeroed().assume_init() }
+}
+
+macro_rules! own_sample {
+    ($ty:ty, $render:ident $(, $count:ident)*) => {
+        impl OwnSample for $ty {
+            fn sample() -> Box<Self> {
+                #[allow(unused_mut)]
+                let mut m = zeroed::<$ty>();
+                $(m.$count = 1;)*
+                m
+            }
+            fn own_json(&self) -> Value {
+                $render(self)
+            }
+        }
+    };
+}
+own_sample!(Odometry, odom_json);
+own_sample!(GnssFix, gnss_json);
+own_sample!(WaypointStates, waypoints_json, count);
+own_sample!(ParticleCloud, particles_json, pose_count, waypoint_count);
+own_sample!(VelocityCommand, cmd_json);
+own_sample!(NavStatus, status_json);

@@ -1,0 +1,294 @@
+//! `mfnav replay`: an MCAP recording back into the topics.
+
+use crate::encode::*;
+use anyhow::{Context, bail};
+use ipc_types::*;
+use mfnav_plumbing::{Control, LoopEvent, LoopExit, Publisher, Stack, WaitLoop};
+use std::collections::{BTreeMap, HashMap};
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+/// Arguments of `mfnav replay`.
+#[derive(clap::Args, Debug, Clone)]
+pub struct ReplayArgs {
+    /// The MCAP recording (made by `mfnav record`).
+    pub input: PathBuf,
+    /// Namespace to publish into.
+    #[arg(long, default_value = DEFAULT_NAMESPACE)]
+    pub namespace: String,
+    /// Topics to replay, comma-separated (default: every recorded topic).
+    /// Re-running an estimator: `--topics scan,odom`.
+    #[arg(long, value_delimiter = ',')]
+    pub topics: Vec<String>,
+    /// Speed factor over the recorded timing (2: twice as fast).
+    #[arg(long, default_value_t = 1.0)]
+    pub speed: f64,
+    /// As fast as possible (no timing).
+    #[arg(long)]
+    pub fast: bool,
+    /// After each scan, wait for the pose that answers it (by scan sequence
+    /// number) before going on; implies `--fast`. Deterministic re-estimation.
+    #[arg(long)]
+    pub lockstep: bool,
+    /// Lockstep: how long to wait for the pose answering a scan.
+    #[arg(long, default_value_t = 10_000)]
+    pub answer_timeout_ms: u64,
+    /// Before the first sample, wait for this many subscribers on every
+    /// replayed topic.
+    #[arg(long, default_value_t = 0)]
+    pub wait_for_subscribers: usize,
+    /// How long to wait for those subscribers.
+    #[arg(long, default_value_t = 30_000)]
+    pub start_timeout_ms: u64,
+}
+
+/// What a replay did.
+#[derive(Debug, Clone, Default)]
+pub struct ReplaySummary {
+    /// Samples published per topic.
+    pub published: BTreeMap<String, u64>,
+    /// Lockstep: every pose received while waiting for answers, in order.
+    pub poses: Vec<PoseEstimate>,
+    /// True when SIGINT/SIGTERM cut the replay short.
+    pub interrupted: bool,
+}
+
+trait AnyPub {
+    fn publish_raw(&self, seq: u64, bytes: &[u8]) -> anyhow::Result<()>;
+    fn subscriber_count(&self) -> usize;
+    fn type_name(&self) -> &'static str;
+}
+
+impl<M: Message> AnyPub for Publisher<M> {
+    fn publish_raw(&self, seq: u64, bytes: &[u8]) -> anyhow::Result<()> {
+        let mut copy_error = None;
+        // Keep the recorded sequence number (answers refer to it).
+        self.set_next_seq(seq);
+        self.publish_with(|m| {
+            if let Err(e) = copy_from_raw(bytes, m) {
+                copy_error = Some(e);
+            }
+        })?;
+        match copy_error {
+            Some(e) => Err(e),
+            None => Ok(()),
+        }
+    }
+    fn subscriber_count(&self) -> usize {
+        Publisher::subscriber_count(self)
+    }
+    fn type_name(&self) -> &'static str {
+        <M as Message>::type_name()
+    }
+}
+
+fn publisher(stack: &Stack, topic: Topic) -> anyhow::Result<Box<dyn AnyPub>> {
+    Ok(match topic {
+        Topic::Scan => Box::new(stack.publisher::<LaserScan>()?),
+        Topic::Odom => Box::new(stack.publisher::<Odometry>()?),
+        Topic::Gnss => Box::new(stack.publisher::<GnssFix>()?),
+        Topic::Pose => Box::new(stack.publisher::<PoseEstimate>()?),
+        Topic::Waypoints => Box::new(stack.publisher::<WaypointStates>()?),
+        Topic::Particles => Box::new(stack.publisher::<ParticleCloud>()?),
+        Topic::CmdVel => Box::new(stack.publisher::<VelocityCommand>()?),
+        Topic::NavStatus => Box::new(stack.publisher::<NavStatus>()?),
+        Topic::GroundTruth => Box::new(stack.publisher::<GroundTruth>()?),
+    })
+}
+
+/// Waits `d` on a wait-set timer. False when SIGINT/SIGTERM ended the wait.
+fn wait_for(d: Duration) -> anyhow::Result<bool> {
+    if d.is_zero() {
+        return Ok(true);
+    }
+    let mut waits = WaitLoop::new();
+    waits.timer(d);
+    Ok(waits.run(|_| Control::Stop)? == LoopExit::Stopped)
+}
+
+/// Replays a recording; see [`ReplayArgs`].
+pub fn replay(args: ReplayArgs) -> anyhow::Result<()> {
+    let s = replay_with_summary(args)?;
+    eprintln!("mfnav replay: published {:?}", s.published);
+    Ok(())
+}
+
+/// [`replay`], returning what was published (and, in lockstep, the poses).
+pub fn replay_with_summary(args: ReplayArgs) -> anyhow::Result<ReplaySummary> {
+    anyhow::ensure!(
+        args.fast || args.lockstep || (args.speed.is_finite() && args.speed > 0.0),
+        "--speed must be a positive number"
+    );
+    let wanted = crate::parse_topics(&args.topics)?;
+    let bytes = std::fs::read(&args.input)
+        .with_context(|| format!("reading {}", args.input.display()))?;
+
+    // The raw channels present, by MCAP channel id.
+    let mut recorded: HashMap<Topic, String> = HashMap::new();
+    if let Some(summary) = mcap::Summary::read(&bytes)? {
+        for ch in summary.channels.values() {
+            if ch.message_encoding == RAW_ENCODING {
+                if let Some(t) = ch.metadata.get("mfnav_topic").and_then(|t| Topic::parse(t)) {
+                    let schema = ch.schema.as_ref().map(|s| s.name.clone()).unwrap_or_default();
+                    recorded.insert(t, schema);
+                }
+            }
+        }
+    }
+    let topics: Vec<Topic> = if args.topics.is_empty() {
+        let mut ts: Vec<Topic> = recorded.keys().copied().collect();
+        ts.sort_by_key(|t| Topic::ALL.iter().position(|a| a == t));
+        ts
+    } else {
+        for t in &wanted {
+            if !recorded.is_empty() && !recorded.contains_key(t) {
+                bail!("{} has no raw channel for topic {t}", args.input.display());
+            }
+        }
+        wanted
+    };
+
+    let stack = Stack::open(&args.namespace, "mfnav-replay")?;
+    let mut pubs: HashMap<Topic, Box<dyn AnyPub>> = HashMap::new();
+    for &t in &topics {
+        let p = publisher(&stack, t)?;
+        if let Some(schema) = recorded.get(&t) {
+            if schema != p.type_name() {
+                bail!(
+                    "{}: topic {t} was recorded as {schema}, this build publishes {}",
+                    args.input.display(),
+                    p.type_name()
+                );
+            }
+        }
+        pubs.insert(t, p);
+    }
+    let poses = if args.lockstep {
+        Some(stack.subscriber::<PoseEstimate>()?)
+    } else {
+        None
+    };
+    let mut summary = ReplaySummary::default();
+
+    if args.wait_for_subscribers > 0 {
+        let end = Instant::now() + Duration::from_millis(args.start_timeout_ms);
+        loop {
+            let missing: Vec<String> = pubs
+                .iter()
+                .filter(|(_, p)| p.subscriber_count() < args.wait_for_subscribers)
+                .map(|(t, _)| t.to_string())
+                .collect();
+            if missing.is_empty() {
+                break;
+            }
+            if Instant::now() > end {
+                bail!(
+                    "fewer than {} subscribers on {} after {} ms",
+                    args.wait_for_subscribers,
+                    missing.join(", "),
+                    args.start_timeout_ms
+                );
+            }
+            if !wait_for(Duration::from_millis(10))? {
+                summary.interrupted = true;
+                return Ok(summary);
+            }
+        }
+    }
+
+    let answer_timeout = Duration::from_millis(args.answer_timeout_ms);
+    let timed = !(args.fast || args.lockstep);
+    let mut clock: Option<(u64, Instant)> = None;
+    for message in mcap::MessageStream::new(&bytes)? {
+        let message = message?;
+        if message.channel.message_encoding != RAW_ENCODING {
+            continue;
+        }
+        let Some(topic) = message
+            .channel
+            .metadata
+            .get("mfnav_topic")
+            .and_then(|t| Topic::parse(t))
+        else {
+            continue;
+        };
+        let Some(publisher) = pubs.get(&topic) else {
+            continue;
+        };
+        if timed {
+            let (t0, w0) = *clock.get_or_insert((message.log_time, Instant::now()));
+            let offset = message.log_time.saturating_sub(t0) as f64 / args.speed;
+            let due = w0 + Duration::from_nanos(offset as u64);
+            if !wait_for(due.saturating_duration_since(Instant::now()))? {
+                summary.interrupted = true;
+                return Ok(summary);
+            }
+        }
+        let seq = header_seq(&message.data)?;
+        publisher
+            .publish_raw(seq, &message.data)
+            .with_context(|| format!("replaying {topic} sample {seq}"))?;
+        *summary.published.entry(topic.to_string()).or_default() += 1;
+
+        if let (Some(poses), Topic::Scan) = (&poses, topic) {
+            let since = Instant::now();
+            let mut failure = None;
+            let mut waits = WaitLoop::new();
+            waits.input(poses.listener(), None);
+            waits.timer(Duration::from_millis(20));
+            let check = |summary: &mut ReplaySummary| -> anyhow::Result<bool> {
+                let mut got = false;
+                poses.drain(|p| {
+                    summary.poses.push(*p);
+                    if p.scan_seq == seq {
+                        got = true;
+                    }
+                })?;
+                Ok(got)
+            };
+            // The answer may already be queued.
+            let mut answered = check(&mut summary)?;
+            let exit = if answered {
+                LoopExit::Stopped
+            } else {
+                waits.run(|event| {
+                    match check(&mut summary) {
+                        Ok(true) => {
+                            answered = true;
+                            return Control::Stop;
+                        }
+                        Ok(false) => {}
+                        Err(e) => {
+                            failure = Some(e);
+                            return Control::Stop;
+                        }
+                    }
+                    if matches!(event, LoopEvent::Timer(_)) && since.elapsed() > answer_timeout {
+                        return Control::Stop;
+                    }
+                    Control::Continue
+                })?
+            };
+            if let Some(e) = failure {
+                return Err(e);
+            }
+            if exit != LoopExit::Stopped {
+                summary.interrupted = true;
+                return Ok(summary);
+            }
+            if !answered {
+                bail!("lockstep: no pose answered scan {seq} within {answer_timeout:?} (is an estimator running in namespace {}?)", args.namespace);
+            }
+        }
+    }
+    Ok(summary)
+}
+
+/// The header's sequence number: the first 8 bytes of every message.
+fn header_seq(raw: &[u8]) -> anyhow::Result<u64> {
+    let head: [u8; 8] = raw
+        .get(..8)
+        .and_then(|b| b.try_into().ok())
+        .context("a raw sample shorter than its header")?;
+    Ok(u64::from_ne_bytes(head))
+}
