@@ -47,7 +47,7 @@ pub use run::{
     ExperimentError, ExperimentReport, ExperimentSpec, Runs, run_experiment, to_json, trial_seed,
 };
 pub use stats::{
-    ModeReport, WaypointStats, aggregate_mode, failure_name, mean, mode_label, population_std,
-    sample_std,
+    ABORTED, ModeReport, WaypointStats, aggregate_mode, failure_name, mean, mode_label,
+    population_std, sample_std,
 };
 pub use table::{render_markdown, render_table};

@@ -208,21 +208,29 @@ fn run_mode(
                     if i >= spec.trials {
                         break;
                     }
-                    let result = Trial::new(
-                        config,
-                        spec.map.clone(),
-                        spec.waypoints.clone(),
-                        spec.start,
-                        trial_seed(spec.seed, i),
-                    )
-                    .map(|t| {
-                        let mut r = t.run();
-                        if i > 0 {
-                            // Only the first trial's trajectory is kept (for the map figure).
-                            r.trajectory = Vec::new();
-                        }
-                        r
-                    });
+                    let seed = trial_seed(spec.seed, i);
+                    let run = || {
+                        Trial::new(
+                            config,
+                            spec.map.clone(),
+                            spec.waypoints.clone(),
+                            spec.start,
+                            seed,
+                        )
+                        .map(|t| t.run())
+                    };
+                    // A trial that panics (a bug in a stage) is counted as
+                    // `aborted` instead of ending the whole experiment; the
+                    // panic hook has printed its message.
+                    let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(run))
+                        .unwrap_or_else(|_| Ok(aborted_trial(seed)))
+                        .map(|mut r| {
+                            if i > 0 {
+                                // Only the first trial's trajectory is kept (for the map figure).
+                                r.trajectory = Vec::new();
+                            }
+                            r
+                        });
                     *slots[i].lock().unwrap_or_else(|e| e.into_inner()) = Some(result);
                     tick();
                 }
@@ -247,6 +255,20 @@ thread_local! {
 /// Whether the `wall_time_s` fields are being left out ([`to_json`]).
 pub(crate) fn omit_wall_time(_: &f64) -> bool {
     OMIT_WALL_TIME.with(|o| o.get())
+}
+
+/// The result standing in for a trial that panicked: still `Running`, no records.
+fn aborted_trial(seed: u64) -> TrialResult {
+    TrialResult {
+        seed,
+        outcome: mfnav_trial::Outcome::Running,
+        waypoints: Vec::new(),
+        sim_time_s: 0.0,
+        trajectory: Vec::new(),
+        corrected_waypoints: Vec::new(),
+        local_minima: 0,
+        feedback_cycles: 0,
+    }
 }
 
 /// The report as pretty JSON: `{"seed", "trials", "waypoint_count", "runs":

@@ -32,7 +32,8 @@ pub struct ModeReport {
     pub trials: usize,
     /// Trials that reached the last waypoint.
     pub finished: usize,
-    /// Failed trials by reason ([`failure_name`]), only reasons that occurred.
+    /// Failed trials by reason ([`failure_name`], or [`ABORTED`]), only
+    /// reasons that occurred.
     pub failures: BTreeMap<String, usize>,
     /// Mean over the waypoints of the per-waypoint mean self-position error,
     /// metres (the paper's average row mu); waypoints without samples are left out.
@@ -76,6 +77,11 @@ impl ModeReport {
 pub fn mode_label(feedback: bool) -> &'static str {
     if feedback { "on" } else { "off" }
 }
+
+/// The failure name of a trial that did not end: it panicked (a bug in a
+/// stage; [`crate::run_experiment`] catches it), or its result was taken
+/// before the end.
+pub const ABORTED: &str = "aborted";
 
 /// The name a failure is counted under: its serde name (`collision`,
 /// `left_map`, `stuck`, `time_limit`).
@@ -125,7 +131,7 @@ pub fn aggregate_mode(
         match r.outcome {
             Outcome::Finished => finished += 1,
             Outcome::Failed(f) => *failures.entry(failure_name(f).to_owned()).or_insert(0) += 1,
-            Outcome::Running => *failures.entry("unfinished".to_owned()).or_insert(0) += 1,
+            Outcome::Running => *failures.entry(ABORTED.to_owned()).or_insert(0) += 1,
         }
     }
     let mut loc: Vec<Vec<f64>> = vec![Vec::new(); waypoint_count];

@@ -153,6 +153,7 @@ fn failures_are_counted_by_reason() {
         Outcome::Failed(Failure::LeftMap),
         Outcome::Failed(Failure::Stuck),
         Outcome::Finished,
+        Outcome::Running,
     ];
     let results = outcomes
         .iter()
@@ -160,12 +161,13 @@ fn failures_are_counted_by_reason() {
         .map(|(i, &o)| trial(i as u64, o, &[]))
         .collect();
     let r = aggregate_mode(false, results, 2, 0.0);
-    assert_eq!(r.trials, 7);
+    assert_eq!(r.trials, 8);
     assert_eq!(r.finished, 2);
     let counts: Vec<(&str, usize)> = r.failures.iter().map(|(k, v)| (k.as_str(), *v)).collect();
     assert_eq!(
         counts,
         [
+            ("aborted", 1),
             ("collision", 2),
             ("left_map", 1),
             ("stuck", 1),

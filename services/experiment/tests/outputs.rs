@@ -198,3 +198,23 @@ fn command_line_options_build_the_spec() {
         Pose2::new(-1.0, 2.5, 0.0)
     );
 }
+
+#[test]
+fn a_course_without_waypoints_is_an_error_before_any_trial_runs() {
+    let mut spec = mfnav_experiment::ExperimentSpec::paper(1);
+    spec.waypoints.waypoints.clear();
+    let calls = std::sync::atomic::AtomicUsize::new(0);
+    let r = mfnav_experiment::run_experiment(&spec, |_, _| {
+        calls.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+    });
+    assert!(
+        matches!(
+            r,
+            Err(mfnav_experiment::ExperimentError::Trial(
+                mfnav_trial::TrialError::NoWaypoints
+            ))
+        ),
+        "{r:?}"
+    );
+    assert_eq!(calls.load(std::sync::atomic::Ordering::SeqCst), 0);
+}
