@@ -1,0 +1,433 @@
+//! Output of a run: terminal table, Markdown, SVG plot, and the issue's targets.
+
+use crate::{Report, TargetCheck, TransportResult};
+use anyhow::Context;
+use plotters::prelude::*;
+use std::fmt::Write as _;
+use std::path::Path;
+
+fn us(ns: u64) -> String {
+    let v = ns as f64 / 1000.0;
+    if v >= 100.0 {
+        format!("{v:.0}")
+    } else if v >= 10.0 {
+        format!("{v:.1}")
+    } else {
+        format!("{v:.2}")
+    }
+}
+
+fn find<'a>(
+    r: &'a Report,
+    name: &str,
+    payload: &str,
+    pinning: &str,
+    method: &str,
+) -> Option<&'a TransportResult> {
+    r.transports.iter().find(|t| {
+        t.name == name && t.payload == payload && t.pinning == pinning && t.method == method
+    })
+}
+
+/// The issue's targets, for every pinning and figure kind this run measured.
+pub fn check_targets(r: &Report) -> Vec<TargetCheck> {
+    let mut out = Vec::new();
+    for pinning in ["separate", "same"] {
+        for method in ["half_rtt", "oneway"] {
+            let get =
+                |n: &str, p: &str| find(r, n, p, pinning, method).map(|t| t.stats.p50_ns as f64);
+            for zc in [
+                "plumbing-event",
+                "iceoryx2-event",
+                "plumbing-busy",
+                "iceoryx2-busy",
+            ] {
+                if let (Some(big), Some(scan)) = (get(zc, "blob1m"), get(zc, "scan1081")) {
+                    let ratio = big / scan.max(1.0);
+                    out.push(TargetCheck {
+                        target: format!(
+                            "{zc} p50 1 MiB / p50 scan, {method}, {pinning} cores (<= 1.3)"
+                        ),
+                        measured: ratio,
+                        limit: 1.3,
+                        pass: ratio <= 1.3,
+                    });
+                }
+            }
+            if let (Some(uds), Some(zc)) = (
+                get("uds-bincode", "blob1m"),
+                get("plumbing-event", "blob1m"),
+            ) {
+                let ratio = uds / zc.max(1.0);
+                out.push(TargetCheck {
+                    target: format!(
+                        "uds-bincode p50 / plumbing-event p50 at 1 MiB, {method}, {pinning} cores (>= 10)"
+                    ),
+                    measured: ratio,
+                    limit: 10.0,
+                    pass: ratio >= 10.0,
+                });
+            }
+            for payload in ["scan1081", "blob64k", "blob1m"] {
+                if let (Some(pl), Some(raw)) = (
+                    get("plumbing-event", payload),
+                    get("iceoryx2-event", payload),
+                ) {
+                    let ratio = pl / raw.max(1.0);
+                    out.push(TargetCheck {
+                        target: format!(
+                            "plumbing-event p50 / iceoryx2-event p50, {payload}, {method}, {pinning} cores (<= 1.5)"
+                        ),
+                        measured: ratio,
+                        limit: 1.5,
+                        pass: ratio <= 1.5,
+                    });
+                }
+            }
+        }
+    }
+    for run in &r.pipeline.runs {
+        if run.particles == 2000
+            && let Some(s) = run.stages.get("scan_to_cmd")
+        {
+            {
+                out.push(TargetCheck {
+                    target:
+                        "pipeline scan -> cmd_vel p99 at 2000 particles, event wake-up (< 5 ms)"
+                            .to_string(),
+                    measured: s.p99_ns as f64,
+                    limit: 5e6,
+                    pass: s.samples > 0 && (s.p99_ns as f64) < 5e6,
+                });
+            }
+        }
+    }
+    out
+}
+
+fn machine_line(r: &Report) -> String {
+    let m = &r.machine;
+    format!(
+        "{} ({} cores, Linux {}); load average {:.2} {:.2} {:.2} at start, {:.2} {:.2} {:.2} at end",
+        m.cpu,
+        m.cores,
+        m.kernel,
+        m.loadavg_start[0],
+        m.loadavg_start[1],
+        m.loadavg_start[2],
+        m.loadavg_end[0],
+        m.loadavg_end[1],
+        m.loadavg_end[2]
+    )
+}
+
+/// The terminal table.
+pub fn terminal_table(r: &Report) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "{}", machine_line(r));
+    if !r.transports.is_empty() {
+        let _ = writeln!(
+            s,
+            "\nTransport latency, microseconds ({} iterations after {} warm-up)",
+            r.settings.iterations, r.settings.warmup
+        );
+        let _ = writeln!(
+            s,
+            "{:<15} {:<9} {:>8} {:<13} {:<8} {:<8} {:>8} {:>8} {:>8} {:>8} {:>9} {:>7}",
+            "transport",
+            "payload",
+            "bytes",
+            "wakeup",
+            "pinning",
+            "figure",
+            "p50",
+            "p90",
+            "p99",
+            "p99.9",
+            "max",
+            "n"
+        );
+        for t in &r.transports {
+            let _ = writeln!(
+                s,
+                "{:<15} {:<9} {:>8} {:<13} {:<8} {:<8} {:>8} {:>8} {:>8} {:>8} {:>9} {:>7}",
+                t.name,
+                t.payload,
+                t.payload_bytes,
+                t.wakeup,
+                t.pinning,
+                t.method,
+                us(t.stats.p50_ns),
+                us(t.stats.p90_ns),
+                us(t.stats.p99_ns),
+                us(t.stats.p999_ns),
+                us(t.stats.max_ns),
+                t.stats.samples
+            );
+        }
+    }
+    if !r.pipeline.runs.is_empty() {
+        let _ = writeln!(
+            s,
+            "\nPipeline (realtime, {} Hz scans, estimator {:?}), microseconds, as seen by the observer",
+            r.settings.scan_hz, r.settings.estimator_mode
+        );
+        let _ = writeln!(
+            s,
+            "{:>9} {:<14} {:>9} {:>9} {:>9} {:>9} {:>9} {:>7}",
+            "particles", "stage", "p50", "p90", "p99", "p99.9", "max", "n"
+        );
+        for run in &r.pipeline.runs {
+            for (stage, st) in &run.stages {
+                let _ = writeln!(
+                    s,
+                    "{:>9} {:<14} {:>9} {:>9} {:>9} {:>9} {:>9} {:>7}",
+                    run.particles,
+                    stage,
+                    us(st.p50_ns),
+                    us(st.p90_ns),
+                    us(st.p99_ns),
+                    us(st.p999_ns),
+                    us(st.max_ns),
+                    st.samples
+                );
+            }
+            let _ = writeln!(
+                s,
+                "{:>9} scans {}, answered by a pose {}, by a cmd_vel {}",
+                "", run.scans, run.with_pose, run.with_cmd
+            );
+        }
+    }
+    if !r.targets.is_empty() {
+        let _ = writeln!(s, "\nTargets");
+        for t in &r.targets {
+            let v = if t.limit >= 1000.0 {
+                format!("{} us", us(t.measured as u64))
+            } else {
+                format!("{:.2}", t.measured)
+            };
+            let _ = writeln!(
+                s,
+                "  [{}] {}: {v}",
+                if t.pass { "pass" } else { "FAIL" },
+                t.target
+            );
+        }
+    }
+    s
+}
+
+/// The Markdown section for the README (generated, never typed).
+pub fn markdown(r: &Report) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "### Measured latency\n");
+    let _ = writeln!(
+        s,
+        "Generated by `mfnav bench`{}. Machine: {}.\n",
+        if r.settings.quick {
+            " --quick (smoke mode, not representative)"
+        } else {
+            ""
+        },
+        machine_line(r)
+    );
+    if !r.transports.is_empty() {
+        let _ = writeln!(
+            s,
+            "Transport, one process per endpoint, microseconds; `half_rtt` is half a ping-pong round trip, \
+             `oneway` the sender's CLOCK_MONOTONIC stamp to the receiver's clock; {} iterations after {} warm-up. \
+             `bytes` is the shared-memory sample or the bincode encoding.\n",
+            r.settings.iterations, r.settings.warmup
+        );
+        let _ = writeln!(
+            s,
+            "| transport | payload | bytes | wake-up | pinning | figure | p50 | p90 | p99 | p99.9 | max | samples |"
+        );
+        let _ = writeln!(
+            s,
+            "|---|---|---:|---|---|---|---:|---:|---:|---:|---:|---:|"
+        );
+        for t in &r.transports {
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+                t.name,
+                t.payload,
+                t.payload_bytes,
+                t.wakeup,
+                t.pinning,
+                t.method,
+                us(t.stats.p50_ns),
+                us(t.stats.p90_ns),
+                us(t.stats.p99_ns),
+                us(t.stats.p999_ns),
+                us(t.stats.max_ns),
+                t.stats.samples
+            );
+        }
+        let _ = writeln!(s);
+    }
+    if !r.pipeline.runs.is_empty() {
+        let _ = writeln!(
+            s,
+            "Pipeline: sim driver (realtime, {} Hz), estimator ({:?}), navigator, all event wake-up; \
+             microseconds as seen by an observer process (each figure includes the observer's wake-up); \
+             {} s recorded after {} s warm-up per particle count.\n",
+            r.settings.scan_hz,
+            r.settings.estimator_mode,
+            r.settings.pipeline_seconds,
+            r.settings.pipeline_warmup_seconds
+        );
+        let _ = writeln!(
+            s,
+            "| particles | stage | p50 | p90 | p99 | p99.9 | max | samples |"
+        );
+        let _ = writeln!(s, "|---:|---|---:|---:|---:|---:|---:|---:|");
+        for run in &r.pipeline.runs {
+            for (stage, st) in &run.stages {
+                let _ = writeln!(
+                    s,
+                    "| {} | {} | {} | {} | {} | {} | {} | {} |",
+                    run.particles,
+                    stage,
+                    us(st.p50_ns),
+                    us(st.p90_ns),
+                    us(st.p99_ns),
+                    us(st.p999_ns),
+                    us(st.max_ns),
+                    st.samples
+                );
+            }
+        }
+        let _ = writeln!(s, "\nStages:\n");
+        for (k, v) in &r.pipeline.stage_definitions {
+            let _ = writeln!(s, "- `{k}`: {v}");
+        }
+        let _ = writeln!(s);
+    }
+    if !r.targets.is_empty() {
+        let _ = writeln!(s, "| target | measured | pass |");
+        let _ = writeln!(s, "|---|---:|---|");
+        for t in &r.targets {
+            let v = if t.limit >= 1000.0 {
+                format!("{} us", us(t.measured as u64))
+            } else {
+                format!("{:.2}", t.measured)
+            };
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} |",
+                t.target,
+                v,
+                if t.pass { "yes" } else { "no" }
+            );
+        }
+    }
+    s
+}
+
+const COLORS: [RGBColor; 6] = [
+    RGBColor(31, 119, 180),
+    RGBColor(255, 127, 14),
+    RGBColor(44, 160, 44),
+    RGBColor(214, 39, 40),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+];
+
+/// SVG plot: one panel per payload and pinning, one line per transport: the
+/// half-round-trip latency (log scale) against the percentile (as nines:
+/// 1 = 90 %, 2 = 99 %, 3 = 99.9 %).
+pub fn plot(r: &Report, path: &Path) -> anyhow::Result<()> {
+    let half: Vec<&TransportResult> = r
+        .transports
+        .iter()
+        .filter(|t| t.method == "half_rtt" && !t.curve.is_empty())
+        .collect();
+    let mut payloads: Vec<&str> = Vec::new();
+    let mut pinnings: Vec<&str> = Vec::new();
+    for t in &half {
+        if !payloads.contains(&t.payload.as_str()) {
+            payloads.push(&t.payload);
+        }
+        if !pinnings.contains(&t.pinning.as_str()) {
+            pinnings.push(&t.pinning);
+        }
+    }
+    let (cols, rows) = (payloads.len().max(1), pinnings.len().max(1));
+    let root = SVGBackend::new(path, (420 * cols as u32, 340 * rows as u32)).into_drawing_area();
+    let draw = || -> Result<(), Box<dyn std::error::Error>> {
+        root.fill(&WHITE)?;
+        let panels = root.split_evenly((rows, cols));
+        let names: Vec<&str> = crate::transport::Transport::ALL
+            .iter()
+            .map(|t| t.as_str())
+            .collect();
+        for (ri, pin) in pinnings.iter().enumerate() {
+            for (ci, payload) in payloads.iter().enumerate() {
+                let area = &panels[ri * cols + ci];
+                let lines: Vec<&&TransportResult> = half
+                    .iter()
+                    .filter(|t| t.payload == *payload && t.pinning == *pin)
+                    .collect();
+                let lo = lines
+                    .iter()
+                    .flat_map(|t| t.curve.iter().map(|c| c.1))
+                    .min()
+                    .unwrap_or(1)
+                    .max(1) as f64
+                    / 1000.0;
+                let hi = lines
+                    .iter()
+                    .flat_map(|t| t.curve.iter().map(|c| c.1))
+                    .max()
+                    .unwrap_or(1000)
+                    .max(2) as f64
+                    / 1000.0;
+                let xmax = lines
+                    .iter()
+                    .flat_map(|t| t.curve.iter().map(|c| c.0))
+                    .fold(1.0f64, f64::max);
+                let mut chart = ChartBuilder::on(area)
+                    .caption(
+                        format!("{payload}, {pin} cores (half RTT)"),
+                        ("sans-serif", 16),
+                    )
+                    .margin(8)
+                    .x_label_area_size(30)
+                    .y_label_area_size(50)
+                    .build_cartesian_2d(0f64..xmax, (lo * 0.8..hi * 1.25).log_scale())?;
+                chart
+                    .configure_mesh()
+                    .x_desc("percentile (nines: 1 = 90%, 2 = 99%, 3 = 99.9%)")
+                    .y_desc("latency, us")
+                    .draw()?;
+                for t in lines {
+                    let idx = names.iter().position(|n| *n == t.name).unwrap_or(0);
+                    let color = COLORS[idx % COLORS.len()];
+                    chart
+                        .draw_series(LineSeries::new(
+                            t.curve.iter().map(|&(x, y)| (x, y as f64 / 1000.0)),
+                            color.stroke_width(2),
+                        ))?
+                        .label(t.name.clone())
+                        .legend(move |(x, y)| {
+                            PathElement::new(vec![(x, y), (x + 16, y)], color.stroke_width(2))
+                        });
+                }
+                chart
+                    .configure_series_labels()
+                    .background_style(WHITE.mix(0.8))
+                    .border_style(BLACK)
+                    .position(SeriesLabelPosition::UpperLeft)
+                    .draw()?;
+            }
+        }
+        root.present()?;
+        Ok(())
+    };
+    draw()
+        .map_err(|e| anyhow::anyhow!("{e}"))
+        .with_context(|| format!("plotting {}", path.display()))
+}
