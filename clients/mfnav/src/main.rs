@@ -3,8 +3,10 @@
 //! - `mfnav types [--json]`: the wire layout of every message (the contract
 //!   other-language clients are tested against).
 //! - `mfnav echo TOPIC`: print a topic's samples, typed, as text or JSON lines.
+//! - `mfnav up [DESCRIPTOR]`: start a whole stack and supervise it.
 
 mod echo;
+mod launch;
 
 use clap::{Parser, Subcommand};
 
@@ -25,17 +27,25 @@ enum Command {
     },
     /// Print the samples of a topic as they arrive.
     Echo(echo::EchoArgs),
+    /// Start a whole stack from a deploy descriptor and supervise it.
+    Up(launch::UpArgs),
 }
 
-fn main() -> anyhow::Result<()> {
+fn main() -> anyhow::Result<std::process::ExitCode> {
+    let cli = Cli::parse();
+    let default_level = match &cli.command {
+        Command::Up(a) if a.quiet() => "warn",
+        _ => "info",
+    };
+    mfnav_plumbing::quiet_iceoryx2();
     tracing_subscriber::fmt()
         .with_env_filter(
             tracing_subscriber::EnvFilter::try_from_default_env()
-                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info")),
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(default_level)),
         )
         .with_writer(std::io::stderr)
         .init();
-    match Cli::parse().command {
+    match cli.command {
         Command::Types { json } => {
             if json {
                 println!("{}", ipc_types::layout::describe_all_json());
@@ -62,8 +72,9 @@ fn main() -> anyhow::Result<()> {
                     }
                 }
             }
-            Ok(())
+            Ok(std::process::ExitCode::SUCCESS)
         }
-        Command::Echo(args) => echo::run(args),
+        Command::Echo(args) => echo::run(args).map(|()| std::process::ExitCode::SUCCESS),
+        Command::Up(args) => launch::run(args),
     }
 }

@@ -109,6 +109,10 @@ fn main() -> anyhow::Result<()> {
                     cmd_pub.publish_with(|m| {
                         m.linear = 0.0;
                         m.angular = 0.0;
+                        // Answers no pose and no scan: a lockstep driver must
+                        // not take it for the answer to its scan 0.
+                        m.pose_seq = u64::MAX;
+                        m.scan_seq = u64::MAX;
                     })?;
                     status_pub.publish_with(|m| {
                         m.state = ipc_types::NavState::Stopped as u32;

@@ -29,9 +29,17 @@ pub use wait::{Control, LoopEvent, LoopExit, WaitLoop};
 
 pub use ipc_types;
 
+/// iceoryx2 logs its own notices (e.g. that no iceoryx2 config file exists,
+/// which is expected: the defaults are used) at warning level on every node;
+/// keep only its errors unless `IOX2_LOG_LEVEL` asks for more.
+pub fn quiet_iceoryx2() {
+    iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
+}
+
 /// Sets up `tracing` for a process: human-readable lines on stderr, level
 /// from `RUST_LOG` (default `info`).
 pub fn init_logging() {
+    quiet_iceoryx2();
     let filter = tracing_subscriber::EnvFilter::try_from_default_env()
         .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
     let _ = tracing_subscriber::fmt()

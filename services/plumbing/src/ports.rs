@@ -33,6 +33,7 @@ impl Stack {
     /// `kill -9` can create its services again.
     pub fn open(namespace: &str, node_name: &str) -> Result<Self, PlumbingError> {
         validate_namespace(namespace)?;
+        crate::quiet_iceoryx2();
         let name = NodeName::new(node_name).map_err(|e| PlumbingError::Node {
             node: node_name.to_string(),
             reason: format!("{e:?}"),

@@ -1,0 +1,459 @@
+//! Deploy descriptors (`deploy/*.toml`) and their validation.
+//!
+//! A descriptor names the stack's namespace and clock mode, the world (for
+//! the report), and the processes with their binaries, arguments, config,
+//! CPU pinning, restart policy and the topics they publish and subscribe.
+//! [`validate`] is pure: it checks the graph (every subscribed topic has a
+//! publisher or is marked external), that binaries and files exist, and the
+//! values; unknown keys are already rejected when parsing.
+
+use ipc_types::Topic;
+use serde::Deserialize;
+use std::collections::BTreeSet;
+use std::path::{Path, PathBuf};
+
+/// Clock modes of a stack.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum ClockMode {
+    /// Deterministic, as fast as possible: the driver waits for each answer.
+    Lockstep,
+    /// Paced by the wall clock.
+    Realtime,
+}
+
+impl ClockMode {
+    /// The name used in arguments.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ClockMode::Lockstep => "lockstep",
+            ClockMode::Realtime => "realtime",
+        }
+    }
+}
+
+/// When a process that exited is started again.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum RestartPolicy {
+    /// Never: its exit ends the run.
+    #[default]
+    Never,
+    /// After a failure (non-zero exit or a signal), up to `max_restarts` times.
+    OnFailure,
+}
+
+/// Restart settings of a process.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Restart {
+    /// The policy.
+    pub policy: RestartPolicy,
+    /// Restarts allowed before the launcher gives up on the process.
+    pub max_restarts: u32,
+    /// Wait before the first restart, milliseconds; doubles each time.
+    pub backoff_ms: u64,
+}
+
+impl Default for Restart {
+    fn default() -> Self {
+        Self {
+            policy: RestartPolicy::Never,
+            max_restarts: 3,
+            backoff_ms: 200,
+        }
+    }
+}
+
+/// One process of the stack.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ProcessSpec {
+    /// A short unique name (used in logs).
+    pub name: String,
+    /// Executable: a bare name is looked up next to `mfnav`, then on `PATH`.
+    pub binary: String,
+    /// Arguments. `{map}`, `{waypoints}`, `{start}`, `{seed}`, `{feedback}`,
+    /// `{mode}` and `{namespace}` are replaced by the launcher.
+    #[serde(default)]
+    pub args: Vec<String>,
+    /// Config file passed as `--config`, relative to the descriptor.
+    #[serde(default)]
+    pub config: Option<PathBuf>,
+    /// CPUs the process may run on (empty: any).
+    #[serde(default)]
+    pub cpus: Vec<usize>,
+    /// Restart policy.
+    #[serde(default)]
+    pub restart: Restart,
+    /// Topics it publishes.
+    #[serde(default)]
+    pub publishes: Vec<String>,
+    /// Topics it subscribes.
+    #[serde(default)]
+    pub subscribes: Vec<String>,
+    /// When this process exits, the run is over and its exit code is the
+    /// run's outcome (the simulator or log replay driver).
+    #[serde(default)]
+    pub ends_run: bool,
+}
+
+/// The world files, for argument substitution and the report.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WorldSpec {
+    /// map_server YAML, relative to the descriptor.
+    pub map: PathBuf,
+    /// Waypoint file, relative to the descriptor.
+    pub waypoints: PathBuf,
+    /// Start pose `[x, y, yaw]`.
+    pub start: [f64; 3],
+}
+
+/// A deploy descriptor.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Descriptor {
+    /// Namespace of all services.
+    #[serde(default = "default_namespace")]
+    pub namespace: String,
+    /// Clock mode.
+    pub clock: ClockMode,
+    /// Mutual feedback on or off (substituted as `{feedback}`).
+    #[serde(default = "default_true")]
+    pub feedback: bool,
+    /// Seed (substituted as `{seed}`).
+    #[serde(default = "default_seed")]
+    pub seed: u64,
+    /// Topics published by a process outside the descriptor (a third-party driver).
+    #[serde(default)]
+    pub external: Vec<String>,
+    /// The world.
+    pub world: Option<WorldSpec>,
+    /// The processes.
+    #[serde(rename = "process")]
+    pub processes: Vec<ProcessSpec>,
+}
+
+fn default_namespace() -> String {
+    ipc_types::DEFAULT_NAMESPACE.to_string()
+}
+fn default_true() -> bool {
+    true
+}
+fn default_seed() -> u64 {
+    1
+}
+
+/// A descriptor could not be read.
+#[derive(Debug, thiserror::Error)]
+pub enum DescriptorError {
+    /// Not readable.
+    #[error("{path}: cannot read: {source}")]
+    Read {
+        /// The file.
+        path: String,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// Malformed TOML, unknown key, bad value.
+    #[error("{path}: {message}")]
+    Parse {
+        /// The file.
+        path: String,
+        /// The parser's message.
+        message: String,
+    },
+    /// Parsed but invalid.
+    #[error("{path} is not a valid descriptor:\n  {}", problems.join("\n  "))]
+    Invalid {
+        /// The file.
+        path: String,
+        /// Every problem found.
+        problems: Vec<String>,
+    },
+}
+
+/// Parses a descriptor file.
+pub fn load(path: &Path) -> Result<Descriptor, DescriptorError> {
+    let text = std::fs::read_to_string(path).map_err(|source| DescriptorError::Read {
+        path: path.display().to_string(),
+        source,
+    })?;
+    parse(&text, path)
+}
+
+/// Parses descriptor text (`path` only names it in errors).
+pub fn parse(text: &str, path: &Path) -> Result<Descriptor, DescriptorError> {
+    toml::from_str(text).map_err(|e| DescriptorError::Parse {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    })
+}
+
+/// Where binaries are looked up.
+pub fn resolve_binary(binary: &str, bin_dir: &Path) -> Option<PathBuf> {
+    let p = Path::new(binary);
+    if p.components().count() > 1 {
+        return p.is_file().then(|| p.to_path_buf());
+    }
+    let beside = bin_dir.join(binary);
+    if beside.is_file() {
+        return Some(beside);
+    }
+    std::env::var_os("PATH").and_then(|paths| {
+        std::env::split_paths(&paths)
+            .map(|d| d.join(binary))
+            .find(|c| c.is_file())
+    })
+}
+
+/// Checks a parsed descriptor; returns every problem found (empty: valid).
+/// `base` is the descriptor's folder, `bin_dir` where binaries are looked up.
+pub fn validate(d: &Descriptor, base: &Path, bin_dir: &Path) -> Vec<String> {
+    let mut problems = Vec::new();
+    if let Err(e) = ipc_types::validate_namespace(&d.namespace) {
+        problems.push(format!("namespace: {e}"));
+    }
+    if d.processes.is_empty() {
+        problems.push("no [[process]] entries".to_string());
+    }
+    let check_topic = |where_: &str, t: &str, problems: &mut Vec<String>| {
+        if Topic::parse(t).is_none() {
+            problems.push(format!(
+                "{where_}: unknown topic {t:?} (topics: {})",
+                Topic::ALL.map(|t| t.as_str()).join(", ")
+            ));
+        }
+    };
+    for t in &d.external {
+        check_topic("external", t, &mut problems);
+    }
+    let mut names = BTreeSet::new();
+    let mut published: BTreeSet<&str> = d.external.iter().map(String::as_str).collect();
+    for p in &d.processes {
+        if !names.insert(p.name.as_str()) {
+            problems.push(format!("process {:?} is defined twice", p.name));
+        }
+        for t in &p.publishes {
+            check_topic(&format!("process {:?} publishes", p.name), t, &mut problems);
+            published.insert(t);
+        }
+        if resolve_binary(&p.binary, bin_dir).is_none() {
+            problems.push(format!(
+                "process {:?}: binary {:?} not found in {} or on PATH (build it with `cargo build --release --bins`)",
+                p.name,
+                p.binary,
+                bin_dir.display()
+            ));
+        }
+        if let Some(c) = &p.config {
+            if !base.join(c).is_file() {
+                problems.push(format!(
+                    "process {:?}: config {} does not exist",
+                    p.name,
+                    base.join(c).display()
+                ));
+            }
+        }
+        if p.restart.policy == RestartPolicy::OnFailure && p.ends_run {
+            problems.push(format!(
+                "process {:?}: a process that ends the run cannot be restarted",
+                p.name
+            ));
+        }
+        let cpus = std::thread::available_parallelism().map_or(1, |n| n.get());
+        for c in &p.cpus {
+            if *c >= cpus.max(64) {
+                problems.push(format!("process {:?}: cpu {c} does not exist", p.name));
+            }
+        }
+        for a in &p.args {
+            for placeholder in placeholders(a) {
+                if !KNOWN_PLACEHOLDERS.contains(&placeholder.as_str()) {
+                    problems.push(format!(
+                        "process {:?}: unknown placeholder {{{placeholder}}} in {a:?}",
+                        p.name
+                    ));
+                }
+                if matches!(placeholder.as_str(), "map" | "waypoints" | "start")
+                    && d.world.is_none()
+                {
+                    problems.push(format!(
+                        "process {:?} uses {{{placeholder}}} but there is no [world]",
+                        p.name
+                    ));
+                }
+            }
+        }
+    }
+    for p in &d.processes {
+        for t in &p.subscribes {
+            check_topic(
+                &format!("process {:?} subscribes", p.name),
+                t,
+                &mut problems,
+            );
+            if !published.contains(t.as_str()) {
+                problems.push(format!(
+                    "process {:?} subscribes {t:?}, which no process publishes (mark it `external` if a third-party driver does)",
+                    p.name
+                ));
+            }
+        }
+    }
+    if d.processes.iter().filter(|p| p.ends_run).count() > 1 {
+        problems.push("more than one process has ends_run = true".to_string());
+    }
+    if let Some(w) = &d.world {
+        for (what, f) in [("map", &w.map), ("waypoints", &w.waypoints)] {
+            if !base.join(f).is_file() {
+                problems.push(format!(
+                    "world {what}: {} does not exist",
+                    base.join(f).display()
+                ));
+            }
+        }
+        if !w.start.iter().all(|v| v.is_finite()) {
+            problems.push("world start: not finite".to_string());
+        }
+    }
+    problems
+}
+
+/// Placeholders the launcher substitutes in arguments.
+pub const KNOWN_PLACEHOLDERS: [&str; 7] = [
+    "map",
+    "waypoints",
+    "start",
+    "seed",
+    "feedback",
+    "mode",
+    "namespace",
+];
+
+fn placeholders(arg: &str) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut rest = arg;
+    while let Some(i) = rest.find('{') {
+        let Some(j) = rest[i..].find('}') else { break };
+        out.push(rest[i + 1..i + j].to_string());
+        rest = &rest[i + j + 1..];
+    }
+    out
+}
+
+/// Start order: a process starts after every process that subscribes one of
+/// its topics (so no sample is published before its consumers listen);
+/// the subscriptions of the process that ends the run (the driver, whose
+/// first tick starts the clock and which waits for its own consumers) do
+/// not count, which breaks the driver -> estimator -> navigator -> driver
+/// loop; any other cycle is broken in descriptor order.
+pub fn start_order(d: &Descriptor) -> Vec<usize> {
+    let n = d.processes.len();
+    // must_wait[i] = processes that must start before i.
+    let must_wait: Vec<Vec<usize>> = (0..n)
+        .map(|i| {
+            (0..n)
+                .filter(|&j| {
+                    j != i
+                        && !d.processes[j].ends_run
+                        && d.processes[i]
+                            .publishes
+                            .iter()
+                            .any(|t| d.processes[j].subscribes.contains(t))
+                })
+                .collect()
+        })
+        .collect();
+    let mut started = vec![false; n];
+    let mut order = Vec::with_capacity(n);
+    while order.len() < n {
+        let ready = (0..n).find(|&i| !started[i] && must_wait[i].iter().all(|&j| started[j]));
+        // In a cycle nobody is ready: take the first not started.
+        let next = ready.unwrap_or_else(|| (0..n).find(|&i| !started[i]).expect("one is left"));
+        started[next] = true;
+        order.push(next);
+    }
+    order
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sample() -> &'static str {
+        r#"
+namespace = "x"
+clock = "lockstep"
+[[process]]
+name = "driver"
+binary = "sh"
+publishes = ["scan", "odom"]
+subscribes = ["cmd_vel"]
+ends_run = true
+[[process]]
+name = "estimator"
+binary = "sh"
+publishes = ["pose", "waypoints"]
+subscribes = ["scan", "odom"]
+[[process]]
+name = "navigator"
+binary = "sh"
+publishes = ["cmd_vel"]
+subscribes = ["pose", "waypoints"]
+"#
+    }
+
+    #[test]
+    fn a_good_descriptor_validates_and_orders_consumers_first() {
+        let d = parse(sample(), Path::new("t.toml")).unwrap();
+        assert_eq!(
+            validate(&d, Path::new("."), Path::new("/nonexistent")),
+            Vec::<String>::new()
+        );
+        let order: Vec<&str> = start_order(&d)
+            .iter()
+            .map(|&i| d.processes[i].name.as_str())
+            .collect();
+        // Consumers first, the driver last.
+        assert_eq!(order, ["navigator", "estimator", "driver"]);
+    }
+
+    #[test]
+    fn a_subscription_without_publisher_is_reported_unless_external() {
+        let text = sample().replace(r#"publishes = ["scan", "odom"]"#, r#"publishes = ["odom"]"#);
+        let d = parse(&text, Path::new("t.toml")).unwrap();
+        let problems = validate(&d, Path::new("."), Path::new("/nonexistent"));
+        assert!(
+            problems.iter().any(|p| p.contains("subscribes \"scan\"")),
+            "{problems:?}"
+        );
+        let text = format!("external = [\"scan\"]\n{text}");
+        let d = parse(&text, Path::new("t.toml")).unwrap();
+        assert!(validate(&d, Path::new("."), Path::new("/nonexistent")).is_empty());
+    }
+
+    #[test]
+    fn unknown_keys_missing_binaries_and_bad_topics_are_errors() {
+        let text = sample().replace("clock = \"lockstep\"", "clock = \"lockstep\"\ncolour = 1");
+        let err = parse(&text, Path::new("t.toml")).unwrap_err().to_string();
+        assert!(err.contains("t.toml") && err.contains("colour"), "{err}");
+        let text = sample().replacen("binary = \"sh\"", "binary = \"no-such-binary-xyz\"", 1);
+        let d = parse(&text, Path::new("t.toml")).unwrap();
+        let problems = validate(&d, Path::new("."), Path::new("/nonexistent"));
+        assert!(
+            problems.iter().any(|p| p.contains("no-such-binary-xyz")),
+            "{problems:?}"
+        );
+        let text = sample().replace("\"cmd_vel\"]\nends_run", "\"cmd_vell\"]\nends_run");
+        let d = parse(&text, Path::new("t.toml")).unwrap();
+        let problems = validate(&d, Path::new("."), Path::new("/nonexistent"));
+        assert!(
+            problems
+                .iter()
+                .any(|p| p.contains("unknown topic \"cmd_vell\"")),
+            "{problems:?}"
+        );
+    }
+}
