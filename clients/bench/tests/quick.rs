@@ -1,0 +1,164 @@
+//! `mfnav bench --quick` end to end: every endpoint a real process, the real
+//! stack processes for the pipeline; the JSON must be complete and sane.
+
+use mfnav_bench::{BenchArgs, planned_runs};
+use serde_json::Value;
+use std::path::PathBuf;
+
+fn bin_dir() -> PathBuf {
+    PathBuf::from(env!("CARGO_BIN_EXE_mfnav-bench-endpoint"))
+        .parent()
+        .expect("the endpoint binary has a directory")
+        .to_path_buf()
+}
+
+fn stack_built(dir: &std::path::Path) -> bool {
+    ["mfnav-sim-driver", "mfnav-estimator", "mfnav-navigator"]
+        .iter()
+        .all(|b| dir.join(b).exists())
+}
+
+fn u(v: &Value, key: &str) -> u64 {
+    v.get(key)
+        .and_then(Value::as_u64)
+        .unwrap_or_else(|| panic!("{key} missing or not an integer in {v}"))
+}
+
+fn assert_sane_stats(v: &Value, what: &str) {
+    let p = ["p50_ns", "p90_ns", "p99_ns", "p999_ns", "max_ns"].map(|k| u(v, k));
+    assert!(u(v, "samples") > 0, "{what}: no samples");
+    assert!(p[0] > 0, "{what}: a zero median");
+    for w in p.windows(2) {
+        // HdrHistogram reports bucket bounds: allow its 0.1 % precision at the max.
+        assert!(
+            w[0] <= w[1] + w[1] / 500 + 1,
+            "{what}: percentiles not monotone: {p:?}"
+        );
+    }
+    // Nothing on this machine takes a minute one way.
+    assert!(p[4] < 60_000_000_000, "{what}: absurd max {}", p[4]);
+}
+
+#[test]
+fn quick_mode_writes_complete_and_sane_json() {
+    let dir = bin_dir();
+    let with_pipeline = stack_built(&dir);
+    if !with_pipeline {
+        eprintln!(
+            "note: the stack's binaries are not built in {}; checking the transports only \
+             (cargo build -p mfnav-drivers -p mfnav-estimator -p mfnav-navigator)",
+            dir.display()
+        );
+    }
+    let out = std::env::temp_dir().join(format!("mfnav-bench-quick-{}", std::process::id()));
+    std::fs::create_dir_all(&out).unwrap();
+    let args = BenchArgs {
+        quick: true,
+        no_pipeline: !with_pipeline,
+        json: Some(out.join("bench.json")),
+        markdown: Some(out.join("bench.md")),
+        plot: Some(out.join("bench.svg")),
+        bin_dir: Some(dir),
+        ..BenchArgs::default()
+    };
+    let planned = planned_runs(&args);
+    mfnav_bench::run(args.clone()).expect("the quick benchmark runs");
+
+    let json: Value =
+        serde_json::from_slice(&std::fs::read(out.join("bench.json")).unwrap()).unwrap();
+    let transports = json["transports"].as_array().expect("a transports list");
+    let two_cores = mfnav_bench::affinity::allowed_cpus().len() >= 2;
+    let mut expected = 0;
+    for (t, p, pin) in &planned {
+        if *pin == mfnav_bench::Pinning::Separate && !two_cores {
+            continue;
+        }
+        for method in ["half_rtt", "oneway"] {
+            expected += 1;
+            let what = format!("{t} {p} {} {method}", pin.as_str());
+            let entry = transports
+                .iter()
+                .find(|e| {
+                    e["name"] == t.as_str()
+                        && e["payload"] == p.as_str()
+                        && e["pinning"] == pin.as_str()
+                        && e["method"] == method
+                })
+                .unwrap_or_else(|| panic!("{what} missing from the JSON"));
+            assert_eq!(entry["wakeup"], t.wakeup(), "{what}");
+            assert!(
+                u(entry, "payload_bytes") >= 8 * 1081,
+                "{what}: payload_bytes"
+            );
+            assert_sane_stats(entry, &what);
+            let per_side = 300;
+            let want = if method == "half_rtt" {
+                per_side
+            } else {
+                2 * per_side
+            };
+            assert_eq!(
+                u(entry, "samples"),
+                want,
+                "{what}: warm-up excluded, all recorded"
+            );
+        }
+    }
+    assert_eq!(transports.len(), expected, "no unexpected entries");
+    // Every transport of the issue is present (UDP only where it fits).
+    for name in [
+        "plumbing-event",
+        "plumbing-busy",
+        "iceoryx2-event",
+        "iceoryx2-busy",
+        "uds-bincode",
+        "udp-bincode",
+    ] {
+        assert!(
+            transports.iter().any(|e| e["name"] == name),
+            "{name} missing"
+        );
+    }
+    assert!(
+        !transports
+            .iter()
+            .any(|e| e["name"] == "udp-bincode" && e["payload"] != "scan1081"),
+        "UDP only carries what fits one datagram"
+    );
+
+    if with_pipeline {
+        let runs = json["pipeline"]["runs"].as_array().expect("pipeline runs");
+        let counts: Vec<u64> = runs.iter().map(|r| u(r, "particles")).collect();
+        assert_eq!(counts, vec![500, 2000, 5000]);
+        for r in runs {
+            for stage in [
+                "scan_to_pose",
+                "pose_to_cmd",
+                "scan_to_cmd",
+                "scan_interval",
+            ] {
+                assert_sane_stats(
+                    &r["stages"][stage],
+                    &format!("{} particles {stage}", u(r, "particles")),
+                );
+            }
+            // 40 Hz: consecutive scans about 25 ms apart.
+            let p50 = u(&r["stages"]["scan_interval"], "p50_ns");
+            assert!(
+                (15_000_000..40_000_000).contains(&p50),
+                "scan interval {p50}"
+            );
+        }
+        for stage in ["scan_to_pose", "pose_to_cmd", "scan_to_cmd"] {
+            assert!(json["pipeline"]["stage_definitions"][stage].is_string());
+        }
+    }
+
+    let md = std::fs::read_to_string(out.join("bench.md")).unwrap();
+    let cpu = json["machine"]["cpu"].as_str().unwrap();
+    assert!(md.contains(cpu), "the Markdown names the CPU");
+    assert!(md.contains("| plumbing-event | scan1081 |"));
+    let svg = std::fs::read_to_string(out.join("bench.svg")).unwrap();
+    assert!(svg.starts_with("<svg") && svg.contains("plumbing-event"));
+    let _ = std::fs::remove_dir_all(&out);
+}
