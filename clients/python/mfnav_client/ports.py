@@ -84,7 +84,7 @@ class Publisher:
         self._notifier.notify()
 
     def subscriber_count(self) -> int:
-        return self._pubsub.dynamic_config().number_of_subscribers()
+        return self._pubsub.dynamic_config.number_of_subscribers
 
 
 class Subscriber:
@@ -117,7 +117,7 @@ class Subscriber:
             out.append(msg)
 
     def publisher_count(self) -> int:
-        return self._pubsub.dynamic_config().number_of_publishers()
+        return self._pubsub.dynamic_config.number_of_publishers
 
 
 class WaitLoop:

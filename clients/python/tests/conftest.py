@@ -134,7 +134,7 @@ def python_example(name):
     return [sys.executable, str(EXAMPLES / name)]
 
 
-def stack_args(ns, seed=1):
+def stack_args(ns, seed=1, answer_timeout_ms=20000, mode="lockstep"):
     """Command lines of the lockstep stack in namespace ``ns``."""
     estimator = [
         rust_bin("mfnav-estimator"), "--namespace", ns,
@@ -145,7 +145,7 @@ def stack_args(ns, seed=1):
     sim = [
         rust_bin("mfnav-sim-driver"), "--namespace", ns,
         "--map", WORLD / "map.yaml", "--start", START, "--seed", str(seed),
-        "--mode", "lockstep", "--answer-timeout-ms", "60000",
+        "--mode", mode, "--answer-timeout-ms", str(answer_timeout_ms),
     ]
     return estimator, navigator, sim
 
@@ -159,7 +159,7 @@ def wait_for_subscribers(ns, topic, n, timeout=30.0):
     pubsub, _, _ = _open_pair(node, ns, BY_TOPIC[topic])
     end = time.monotonic() + timeout
     while time.monotonic() < end:
-        if pubsub.dynamic_config().number_of_subscribers() >= n:
+        if pubsub.dynamic_config.number_of_subscribers >= n:
             return
         time.sleep(0.05)
     pytest.fail(f"{ns}/{topic}: fewer than {n} subscribers after {timeout} s")
