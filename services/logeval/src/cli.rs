@@ -13,8 +13,8 @@ use crate::replay::Replay;
 use crate::source::{RawLog, load_raw_log, odometry_trajectory};
 use crate::truth::{CorrectedPose, corrected_trajectory, load_corrected};
 use crate::waypoints::{
-    PlacedWaypoint, WaypointError, WaypointGenParams, generate_waypoints, run_with_waypoints,
-    waypoint_list,
+    PlacedWaypoint, WaypointError, WaypointGenParams, courses, generate_waypoints,
+    run_with_waypoints, waypoint_list,
 };
 
 /// Initial pose covariance of a replay (x, y, yaw): 0.1 m and 0.05 rad
@@ -101,8 +101,8 @@ pub struct EvalLogArgs {
     /// Write the results here as JSON.
     #[arg(long)]
     pub json: Option<PathBuf>,
-    /// Pose particles (lidar-map mode).
-    #[arg(long, default_value_t = 1000)]
+    /// Pose particles.
+    #[arg(long, default_value_t = 5000)]
     pub particles: usize,
     /// Beams per LIDAR update.
     #[arg(long, default_value_t = 60)]
@@ -114,12 +114,18 @@ pub struct EvalLogArgs {
     /// Seed of the lidar-map replay.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Runs per feedback setting of the waypoint comparison (dead-reckoning
-    /// mode, feedback on and off; 0 skips it; needs `--corrected`).
-    #[arg(long, default_value_t = 5)]
-    pub feedback_runs: usize,
+    /// Seeds per course and feedback setting of the waypoint comparison
+    /// (dead-reckoning mode, feedback on and off; 0 skips it; needs
+    /// `--corrected`).
+    #[arg(long, default_value_t = 3)]
+    pub feedback_seeds: usize,
+    /// Waypoints per course of the comparison: the waypoints along the
+    /// replayed path are cut into courses of this many, each driven from the
+    /// corrected pose at the previous course's end (the paper: 10).
+    #[arg(long, default_value_t = 10)]
+    pub waypoints_per_course: usize,
     /// Path length between generated waypoints, metres.
-    #[arg(long, default_value_t = 8.0)]
+    #[arg(long, default_value_t = 4.0)]
     pub waypoint_spacing: f64,
     /// At most this many waypoints (0: along the whole replayed path).
     #[arg(long, default_value_t = 0)]
@@ -200,7 +206,9 @@ impl From<&Replay> for Timing {
     fn from(r: &Replay) -> Self {
         Self {
             scans: r.scans,
-            updates: r.lidar_updates.max(r.motion_updates * (r.lidar_updates == 0) as u64),
+            updates: r
+                .lidar_updates
+                .max(r.motion_updates * (r.lidar_updates == 0) as u64),
             cpu_s: r.cpu_s,
             cpu_ms_per_update: r.cpu_ms_per_update(),
             cpu_ms_per_scan: r.cpu_ms_per_scan(),
@@ -228,9 +236,11 @@ pub struct WaypointRow {
 /// The feedback ON/OFF comparison on one log.
 #[derive(Debug, Clone, Serialize, PartialEq)]
 pub struct FeedbackComparison {
-    /// Runs per setting.
-    pub runs: usize,
-    /// The generated waypoints (position, d, stamp).
+    /// Courses (of `waypoints_per_course` waypoints each).
+    pub courses: usize,
+    /// Seeds per course and setting.
+    pub seeds: usize,
+    /// The generated waypoints (position, d, stamp), all courses in order.
     pub waypoints: Vec<PlacedWaypoint>,
     /// Per waypoint rows (Table 3 and 4 of the paper).
     pub rows: Vec<WaypointRow>,
@@ -242,10 +252,6 @@ pub struct FeedbackComparison {
     pub off_waypoint_avg: (f64, f64),
     /// The same with feedback ON.
     pub on_waypoint_avg: (f64, f64),
-    /// Relation score of the dead-reckoning-mode trajectory, feedback OFF (first run).
-    pub off_relations: Score,
-    /// The same with feedback ON.
-    pub on_relations: Score,
     /// Feedback corrections applied per ON run (mean).
     pub feedback_applied: f64,
     /// CPU per scan cycle in the ON runs, milliseconds.
@@ -334,52 +340,64 @@ pub fn resolve_start(
     }
 }
 
-/// Runs the feedback ON/OFF comparison in dead-reckoning mode.
-#[allow(clippy::too_many_arguments)]
+/// Runs the feedback ON/OFF comparison in dead-reckoning mode: waypoints
+/// along the corrected path, cut into courses of `per_course`; every course
+/// is replayed with `seeds` seeds per setting. Row `k` of the result is the
+/// `k`-th waypoint of a course, over all courses and seeds.
 pub fn feedback_comparison(
     raw: &RawLog,
     corrected: &[CorrectedPose],
     map: &mfnav_world::OccupancyGrid,
     base: &EstimatorParams,
     gen_params: &WaypointGenParams,
-    runs: usize,
-    relations: &[mfnav_logs::relations::Relation],
+    per_course: usize,
+    seeds: usize,
 ) -> anyhow::Result<FeedbackComparison> {
     let placed = generate_waypoints(map, corrected, gen_params);
-    if placed.is_empty() {
-        bail!("no straight wall found along the corrected path: no waypoints");
+    let courses = courses(&placed, per_course);
+    if courses.is_empty() {
+        bail!(
+            "{} waypoints found along the corrected path: not one course of {per_course}",
+            placed.len()
+        );
     }
-    let mut per: [Vec<Vec<WaypointError>>; 2] = [vec![Vec::new(); placed.len()], vec![Vec::new(); placed.len()]];
-    let mut rel: [Option<Score>; 2] = [None, None];
+    let n = per_course;
+    let mut per: [Vec<Vec<WaypointError>>; 2] = [vec![Vec::new(); n], vec![Vec::new(); n]];
     let mut fb_applied = 0.0;
-    let mut on_cpu = 0.0;
+    let mut cpu = (0.0, 0usize);
+    let runs = courses.len() * seeds;
     for (k, feedback) in [false, true].into_iter().enumerate() {
         let params = EstimatorParams {
             mode: Mode::DeadReckoning,
             feedback,
             ..base.clone()
         };
-        for seed in 1..=runs as u64 {
-            let run = run_with_waypoints(raw, corrected, &placed, &params, None, INITIAL_COV, seed)?;
-            for (i, e) in run.errors.iter().enumerate() {
-                if let Some(e) = e {
-                    per[k][i].push(*e);
+        for (start, course) in &courses {
+            for seed in 1..=seeds as u64 {
+                let run = run_with_waypoints(
+                    raw,
+                    corrected,
+                    *start,
+                    course,
+                    &params,
+                    None,
+                    INITIAL_COV,
+                    seed,
+                )?;
+                for (i, e) in run.errors.iter().enumerate() {
+                    if let Some(e) = e {
+                        per[k][i].push(*e);
+                    }
                 }
-            }
-            if rel[k].is_none() {
-                rel[k] = Some(Score::from(&evaluate_relations(
-                    &run.replay.trajectory,
-                    relations,
-                    &relation_params(),
-                )));
-            }
-            if feedback {
-                fb_applied += run.replay.feedback_applied as f64 / runs as f64;
-                on_cpu += run.replay.cpu_ms_per_scan() / runs as f64;
+                if feedback {
+                    fb_applied += run.replay.feedback_applied as f64 / runs as f64;
+                    cpu.0 += run.replay.cpu_s;
+                    cpu.1 += run.replay.scans;
+                }
             }
         }
     }
-    let rows: Vec<WaypointRow> = (0..placed.len())
+    let rows: Vec<WaypointRow> = (0..n)
         .map(|i| {
             let f = |k: usize, g: fn(&WaypointError) -> f64| {
                 mean_std(&per[k][i].iter().map(g).collect::<Vec<_>>())
@@ -400,19 +418,17 @@ pub fn feedback_comparison(
             rows.iter().map(|r| g(r).1).sum::<f64>() / n,
         )
     };
-    let [off_rel, on_rel] = rel;
     Ok(FeedbackComparison {
-        runs,
+        courses: courses.len(),
+        seeds,
         off_pose_avg: avg(|r| r.off_pose),
         on_pose_avg: avg(|r| r.on_pose),
         off_waypoint_avg: avg(|r| r.off_waypoint),
         on_waypoint_avg: avg(|r| r.on_waypoint),
         waypoints: placed,
         rows,
-        off_relations: off_rel.expect("at least one run"),
-        on_relations: on_rel.expect("at least one run"),
         feedback_applied: fb_applied,
-        on_cpu_ms_per_scan: on_cpu,
+        on_cpu_ms_per_scan: 1e3 * cpu.0 / cpu.1.max(1) as f64,
     })
 }
 
@@ -432,8 +448,8 @@ pub fn eval_log(args: EvalLogArgs) -> anyhow::Result<()> {
 
 /// [`eval_log`] without printing.
 pub fn evaluate(args: &EvalLogArgs) -> anyhow::Result<EvalReport> {
-    if args.feedback_runs > 0 && args.corrected.is_none() {
-        bail!("the waypoint comparison (--feedback-runs > 0) needs --corrected");
+    if args.feedback_seeds > 0 && args.corrected.is_none() {
+        bail!("the waypoint comparison (--feedback-seeds > 0) needs --corrected");
     }
     let raw = load_raw_log(&args.log)?;
     let relations = load_relations(&args.relations)
@@ -485,8 +501,8 @@ pub fn evaluate(args: &EvalLogArgs) -> anyhow::Result<EvalReport> {
     let lidar = evaluate_relations(&rp.trajectory, &relations, &rparams);
     let odom = odometry_trajectory(&raw, start.index..end, start.pose);
     let odom_score = evaluate_relations(&odom, &relations, &rparams);
-    let feedback = match (&start.corrected, args.feedback_runs) {
-        (Some(c), runs) if runs > 0 => {
+    let feedback = match (&start.corrected, args.feedback_seeds) {
+        (Some(c), seeds) if seeds > 0 => {
             let window: Vec<CorrectedPose> =
                 c.iter().copied().filter(|p| p.raw_index < end).collect();
             let gen_params = WaypointGenParams {
@@ -494,8 +510,15 @@ pub fn evaluate(args: &EvalLogArgs) -> anyhow::Result<EvalReport> {
                 max_count: args.max_waypoints,
                 ..WaypointGenParams::default()
             };
-            let cmp =
-                feedback_comparison(&raw, &window, &map, &base, &gen_params, runs, &relations)?;
+            let cmp = feedback_comparison(
+                &raw,
+                &window,
+                &map,
+                &base,
+                &gen_params,
+                args.waypoints_per_course,
+                seeds,
+            )?;
             if let Some(p) = &args.waypoints_out {
                 let placed: Vec<PlacedWaypoint> = cmp.waypoints.clone();
                 mfnav_world::save_waypoints_yaml(&waypoint_list(&placed), p)
@@ -519,9 +542,26 @@ pub fn evaluate(args: &EvalLogArgs) -> anyhow::Result<EvalReport> {
     })
 }
 
-/// The estimator parameters `eval-log` starts from without `--config`.
+/// The estimator parameters `eval-log` starts from without `--config`: the
+/// estimator's defaults with the odometry noise of these robots and a wider
+/// beam model (`--particles` and `--beams` are applied on top).
+///
+/// The estimator's default motion noise is for the paper's wheelchair with a
+/// fibre-optic gyro (`alpha1` = 0.002); the Radish robots turn on wheel
+/// odometry alone, and with it the filter loses track at the first fast
+/// turns of the MIT log. `alpha1..4` = 0.1, 0.05, 0.2, 0.02 and
+/// `sigma_hit` = 0.3 m (the map and the SICK's beams are coarser than the
+/// simulated Hokuyo the defaults were tuned on) track both logs end to end;
+/// chosen by a small sweep on both logs over three seeds (README of the crate).
 pub fn lidar_defaults() -> EstimatorParams {
-    EstimatorParams::default()
+    let mut p = EstimatorParams::default();
+    p.motion.alpha1 = 0.1;
+    p.motion.alpha2 = 0.05;
+    p.motion.alpha3 = 0.2;
+    p.motion.alpha4 = 0.02;
+    p.lidar.sigma_hit = 0.3;
+    p.pose.particles = 5000;
+    p
 }
 
 /// Prints the report as tables.
@@ -559,9 +599,10 @@ pub fn print_report(r: &EvalReport) {
     );
     if let Some(f) = &r.feedback {
         println!(
-            "waypoint feedback, dead-reckoning mode, {} runs each: {} waypoints",
-            f.runs,
-            f.waypoints.len()
+            "waypoint feedback, dead-reckoning mode: {} waypoints, {} courses x {} seeds per setting",
+            f.waypoints.len(),
+            f.courses,
+            f.seeds
         );
         println!("waypoint    self-position error (m)         waypoint error (m)");
         println!("            OFF mu  sigma   ON mu  sigma    OFF mu  sigma   ON mu  sigma");
@@ -592,12 +633,8 @@ pub fn print_report(r: &EvalReport) {
             f.on_waypoint_avg.1
         );
         println!(
-            "relation error, dead reckoning: OFF {:.3} m / {:.2} deg, ON {:.3} m / {:.2} deg; {:.0} feedback corrections per ON run",
-            f.off_relations.trans_mean,
-            f.off_relations.rot_mean_deg,
-            f.on_relations.trans_mean,
-            f.on_relations.rot_mean_deg,
-            f.feedback_applied
+            "{:.1} feedback corrections per ON run, {:.3} ms CPU per scan",
+            f.feedback_applied, f.on_cpu_ms_per_scan
         );
     }
 }

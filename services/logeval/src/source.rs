@@ -49,7 +49,10 @@ impl RawLog {
 
 /// True when `path` names a ROS bag (by extension, else by the `#ROSBAG` magic).
 pub fn is_bag(path: &Path) -> bool {
-    if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("bag")) {
+    if path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("bag"))
+    {
         return true;
     }
     let mut magic = [0u8; 8];
@@ -124,7 +127,10 @@ pub fn odometry_trajectory(
     };
     let last = &log.scans[range.end.clamp(range.start + 1, log.scans.len()) - 1];
     let (t0, t1) = (first.stamp_ns, last.stamp_ns);
-    let start = log.odom.partition_point(|o| o.stamp_ns <= t0).saturating_sub(1);
+    let start = log
+        .odom
+        .partition_point(|o| o.stamp_ns <= t0)
+        .saturating_sub(1);
     let Some(reference) = log.odom.get(start) else {
         return Vec::new();
     };

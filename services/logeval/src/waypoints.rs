@@ -73,7 +73,10 @@ pub fn fit_line(pts: &[Point2]) -> Option<(Point2, Point2, f64, f64)> {
         return None;
     }
     let n = pts.len() as f64;
-    let c = pts.iter().fold(Point2::default(), |a, &p| a + p).scale(1.0 / n);
+    let c = pts
+        .iter()
+        .fold(Point2::default(), |a, &p| a + p)
+        .scale(1.0 / n);
     let (mut sxx, mut sxy, mut syy) = (0.0, 0.0, 0.0);
     for p in pts {
         let d = *p - c;
@@ -84,7 +87,12 @@ pub fn fit_line(pts: &[Point2]) -> Option<(Point2, Point2, f64, f64)> {
     let angle = 0.5 * (2.0 * sxy).atan2(sxx - syy);
     let dir = Point2::new(angle.cos(), angle.sin());
     let normal = dir.perp();
-    let rms = (pts.iter().map(|&p| (p - c).dot(normal).powi(2)).sum::<f64>() / n).sqrt();
+    let rms = (pts
+        .iter()
+        .map(|&p| (p - c).dot(normal).powi(2))
+        .sum::<f64>()
+        / n)
+        .sqrt();
     let along: Vec<f64> = pts.iter().map(|&p| (p - c).dot(dir)).collect();
     let lo = along.iter().copied().fold(f64::INFINITY, f64::min);
     let hi = along.iter().copied().fold(f64::NEG_INFINITY, f64::max);
@@ -200,40 +208,51 @@ pub struct WaypointRun {
     pub replay: Replay,
 }
 
-/// Replays `log` from corrected pose `corrected[0]` (its raw scan) to the raw
-/// scan of the last waypoint, with the waypoints, and records the errors at
+/// Replays `log` from corrected pose `corrected[start]` (its raw scan, its
+/// pose) to the raw scan of the last waypoint, with the waypoints `placed`
+/// (whose `corrected_index` index `corrected`), and records the errors at
 /// each waypoint. `params.mode` is used as given (the comparison uses
 /// `dead-reckoning`).
+#[allow(clippy::too_many_arguments)]
 pub fn run_with_waypoints(
     log: &RawLog,
     corrected: &[CorrectedPose],
+    start: usize,
     placed: &[PlacedWaypoint],
     params: &EstimatorParams,
     map: Option<OccupancyGrid>,
     initial_cov: [[f64; 3]; 3],
     seed: u64,
 ) -> anyhow::Result<WaypointRun> {
-    let start = corrected.first().ok_or_else(|| anyhow::anyhow!("no corrected poses"))?;
-    let end = placed.last().map_or(start.raw_index + 1, |p| {
+    let first = corrected
+        .get(start)
+        .ok_or_else(|| anyhow::anyhow!("no corrected pose {start}"))?;
+    let end = placed.last().map_or(first.raw_index + 1, |p| {
         corrected[p.corrected_index].raw_index + 1
     });
-    let map = if params.mode == Mode::LidarMap { map } else { None };
+    let map = if params.mode == Mode::LidarMap {
+        map
+    } else {
+        None
+    };
     let mut est = Estimator::new(
         params.clone(),
         map,
         waypoint_list(placed),
-        start.pose,
+        first.pose,
         initial_cov,
         seed,
     )?;
     let mut errors: Vec<Option<WaypointError>> = vec![None; placed.len()];
     let mut next = 0usize;
-    let rp = replay(log, start.raw_index..end, &mut est, |est, report| {
+    let rp = replay(log, first.raw_index..end, &mut est, |est, report| {
         while next < placed.len() && placed[next].stamp_ns <= report.stamp_ns {
             let truth = corrected[placed[next].corrected_index].pose;
             let believed = est.pose().mean;
             let state = est.waypoints()[next];
-            let in_true = truth.compose(believed.inverse()).transform_point(state.corrected.mean);
+            let in_true = truth
+                .compose(believed.inverse())
+                .transform_point(state.corrected.mean);
             let switched = est.active_index() > next;
             errors[next] = Some(WaypointError {
                 pose: believed.position().distance(truth.position()),
@@ -246,10 +265,27 @@ pub fn run_with_waypoints(
             next += 1;
         }
     });
-    Ok(WaypointRun {
-        errors,
-        replay: rp,
-    })
+    Ok(WaypointRun { errors, replay: rp })
+}
+
+/// Splits the waypoints into courses of `per_course` consecutive waypoints
+/// (the last, shorter one is dropped): `(start, waypoints)`, where `start`
+/// indexes the corrected pose a course starts from (the previous course's
+/// last waypoint, or the first corrected pose).
+pub fn courses(placed: &[PlacedWaypoint], per_course: usize) -> Vec<(usize, Vec<PlacedWaypoint>)> {
+    let per_course = per_course.max(1);
+    placed
+        .chunks_exact(per_course)
+        .enumerate()
+        .map(|(k, chunk)| {
+            let start = if k == 0 {
+                0
+            } else {
+                placed[k * per_course - 1].corrected_index
+            };
+            (start, chunk.to_vec())
+        })
+        .collect()
 }
 
 /// The pose of a trajectory at `t` (interpolated), for error lookups.
