@@ -173,8 +173,11 @@ pub struct FeedbackReport {
     pub distance: f64,
     /// Change of the pose mean yaw, radians.
     pub yaw_shift: f64,
-    /// Effective sample size right after the re-weighting.
+    /// Effective sample size the full re-weighting would have left in one
+    /// step (below `feedback_min_ess` it was applied progressively).
     pub ess_after_reweight: f64,
+    /// Tempered stages of the progressive correction (1 = one step).
+    pub stages: usize,
     /// The unconstrained direction (along a single wall, as fitted in the
     /// believed frame) along which the pose was left alone; `None` for a
     /// corner, which constrains both directions.
@@ -850,7 +853,9 @@ impl Estimator {
     }
 
     /// Re-weights the pose particles by how well each explains the sensed
-    /// wall geometry given the nominal waypoint, then resamples.
+    /// wall geometry given the nominal waypoint, then resamples (in tempered
+    /// stages when the re-weighting alone would leave too few particles, see
+    /// [`PoseFilter::correct_progressive`]).
     ///
     /// The wall lines were measured in the believed frame (pose `believed`).
     /// For particle `x_i`, the same lines seen from `x_i` are
@@ -878,20 +883,27 @@ impl Estimator {
             .collect();
         let s2 = self.params.waypoint.measurement_sigma.powi(2);
         let before = self.pose.mean();
-        self.pose.reweight_log(|p| {
-            let x = p.compose(pending);
-            let (s, c) = x.yaw.sin_cos();
-            rel.iter()
-                .map(|(q, n, d)| {
-                    let qi = x.transform_point(*q);
-                    let ni = Point2::new(c * n.x - s * n.y, s * n.x + c * n.y);
-                    let r = ni.dot(w - qi) - d;
-                    -0.5 * r * r / s2
-                })
-                .sum()
-        });
-        let ess = self.pose.ess();
-        let out = self.pose.resample();
+        let normals: Vec<Point2> = m.constraints.iter().map(|c| c.line.normal).collect();
+        let wpp = &self.params.waypoint;
+        let out = self.pose.correct_progressive(
+            |p| {
+                let x = p.compose(pending);
+                let (s, c) = x.yaw.sin_cos();
+                rel.iter()
+                    .map(|(q, n, d)| {
+                        let qi = x.transform_point(*q);
+                        let ni = Point2::new(c * n.x - s * n.y, s * n.x + c * n.y);
+                        let r = ni.dot(w - qi) - d;
+                        -0.5 * r * r / s2
+                    })
+                    .sum()
+            },
+            &normals,
+            wpp.feedback_min_ess,
+            wpp.feedback_max_stages,
+            wpp.roughening,
+        );
+        let ess = out.ess_single_step;
         self.counters.injected += out.injected as u64;
         let mut after = self.pose.mean();
         if let Some(t) = m.free_direction() {
@@ -905,6 +917,7 @@ impl Estimator {
             distance: shift.norm(),
             yaw_shift: normalize_angle(after.yaw - before.yaw),
             ess_after_reweight: ess,
+            stages: out.stages,
             free_direction: m.free_direction(),
         }
     }

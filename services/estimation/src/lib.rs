@@ -65,5 +65,5 @@ pub use params::{
     BeamCombination, EstimatorParams, GnssParams, LikelihoodParams, Mode, MotionParams,
     PoseFilterParams, WaypointParams,
 };
-pub use pose_filter::{PoseFilter, PoseParticle, ResampleOutcome};
+pub use pose_filter::{PoseFilter, PoseParticle, ProgressiveOutcome, ResampleOutcome};
 pub use waypoint_filter::{WaypointFilter, WaypointParticle};

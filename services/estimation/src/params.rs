@@ -285,6 +285,16 @@ pub struct WaypointParams {
     /// No measurement while the believed robot is farther than this from the
     /// waypoint, metres. Default 6.0.
     pub max_robot_distance: f64,
+    /// The feedback re-weighting is applied in tempered stages when in one
+    /// step it would leave an effective sample size below this fraction of
+    /// the particles (progressive correction). Default 0.3.
+    pub feedback_min_ess: f64,
+    /// Most tempered stages of one feedback. Default 8.
+    pub feedback_max_stages: usize,
+    /// Roughening factor between the stages (Gordon et al. 1993: jitter of
+    /// `roughening * range * N^(-1/3)` along the constrained directions).
+    /// Default 0.2.
+    pub roughening: f64,
     /// Plausibility gate: a measured `D` farther from the nominal waypoint,
     /// along the constrained directions, than this many standard deviations
     /// of the pose uncertainty (plus `gate_floor`) is rejected. Default 4.0.
@@ -312,6 +322,9 @@ impl Default for WaypointParams {
             ransac_iterations: 40,
             corner_tolerance: 0.35,
             max_robot_distance: 6.0,
+            feedback_min_ess: 0.3,
+            feedback_max_stages: 8,
+            roughening: 0.2,
             gate_sigmas: 4.0,
             gate_floor: 0.5,
         }

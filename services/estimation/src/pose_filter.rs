@@ -33,6 +33,17 @@ pub struct ResampleOutcome {
     pub injected: usize,
 }
 
+/// What one [`PoseFilter::correct_progressive`] did.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ProgressiveOutcome {
+    /// Number of tempered stages (1 = the plain re-weighting sufficed).
+    pub stages: usize,
+    /// Effective sample size the full likelihood would have left in one step.
+    pub ess_single_step: f64,
+    /// Random particles injected by the resamplings.
+    pub injected: usize,
+}
+
 /// The self-position particle filter.
 #[derive(Debug, Clone)]
 pub struct PoseFilter {
@@ -235,6 +246,116 @@ impl PoseFilter {
             };
         }
         self.normalize_weights()
+    }
+
+    /// Re-weights by `exp(loglik)` and resamples, by progressive correction
+    /// (Oudjane & Musso 2000; Musso, Oudjane & Le Gland 2001) when the
+    /// likelihood is too peaked for the particle set: the likelihood is
+    /// applied in tempered stages `exp(beta_k loglik)`, `sum beta_k = 1`, each
+    /// `beta_k` the largest (by bisection) that keeps the effective sample
+    /// size above `min_ess_ratio` of the count; after each stage but the last
+    /// the set is resampled and roughened (Gordon, Salmond & Smith 1993:
+    /// Gaussian jitter of `roughening * range * N^(-1/3)` along each of
+    /// `directions`, unit position directions). Only `directions` are
+    /// jittered, so a likelihood that constrains only those moves the set
+    /// only along them. Ends with a resampling.
+    pub fn correct_progressive(
+        &mut self,
+        loglik: impl Fn(Pose2) -> f64,
+        directions: &[Point2],
+        min_ess_ratio: f64,
+        max_stages: usize,
+        roughening: f64,
+    ) -> ProgressiveOutcome {
+        let mut out = ProgressiveOutcome::default();
+        let mut remaining = 1.0f64;
+        let target = min_ess_ratio.clamp(0.0, 1.0) * self.particles.len() as f64;
+        let w0: Vec<f64> = self.particles.iter().map(|p| p.weight).collect();
+        let ess_with = |w0: &[f64], ll: &[f64], max: f64, beta: f64| {
+            let mut w: Vec<f64> = w0
+                .iter()
+                .zip(ll)
+                .map(|(w, l)| {
+                    if l.is_finite() {
+                        w * (beta * (l - max)).exp()
+                    } else {
+                        0.0
+                    }
+                })
+                .collect();
+            normalize(&mut w);
+            effective_sample_size(&w)
+        };
+        let mut w_cur = w0;
+        for stage in 0..max_stages.max(1) {
+            let ll: Vec<f64> = self.particles.iter().map(|p| loglik(p.pose)).collect();
+            let max = ll
+                .iter()
+                .copied()
+                .filter(|v| v.is_finite())
+                .fold(f64::NEG_INFINITY, f64::max);
+            if !max.is_finite() {
+                break;
+            }
+            if stage == 0 {
+                out.ess_single_step = ess_with(&w_cur, &ll, max, 1.0);
+            }
+            let last = stage + 1 == max_stages.max(1);
+            let beta = if last || ess_with(&w_cur, &ll, max, remaining) >= target {
+                remaining
+            } else {
+                let (mut lo, mut hi) = (0.0, remaining);
+                for _ in 0..30 {
+                    let mid = 0.5 * (lo + hi);
+                    if ess_with(&w_cur, &ll, max, mid) >= target {
+                        lo = mid;
+                    } else {
+                        hi = mid;
+                    }
+                }
+                lo.max(remaining * 1e-3)
+            };
+            let scaled: Vec<f64> = ll.iter().map(|l| beta * l).collect();
+            self.apply_log(&scaled);
+            let r = self.resample();
+            out.injected += r.injected;
+            out.stages = stage + 1;
+            remaining -= beta;
+            if remaining <= 1e-9 {
+                break;
+            }
+            self.roughen(directions, roughening);
+            w_cur = self.particles.iter().map(|p| p.weight).collect();
+        }
+        out
+    }
+
+    /// Gaussian jitter along each unit direction, `k * range * N^(-1/3)`
+    /// (range of the particle positions projected on the direction).
+    fn roughen(&mut self, directions: &[Point2], k: f64) {
+        if k <= 0.0 || self.particles.is_empty() {
+            return;
+        }
+        let n = self.particles.len() as f64;
+        for d in directions {
+            let (lo, hi) =
+                self.particles
+                    .iter()
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+                        let t = d.dot(p.pose.position());
+                        (lo.min(t), hi.max(t))
+                    });
+            let sigma = k * (hi - lo) * n.powf(-1.0 / 3.0);
+            if sigma.is_nan() || sigma <= 0.0 {
+                continue;
+            }
+            let rng = &mut self.rng;
+            for p in &mut self.particles {
+                let z: f64 = StandardNormal.sample(rng);
+                p.pose.x += sigma * z * d.x;
+                p.pose.y += sigma * z * d.y;
+            }
+        }
     }
 
     /// Multiplies each weight by `lik(pose)` (a plain likelihood, may be
@@ -511,6 +632,48 @@ mod tests {
         let n = f.reweight(|_| f64::NAN);
         assert!(n.collapsed);
         assert_normalised(&f);
+    }
+
+    #[test]
+    fn progressive_correction_keeps_diversity_for_a_peaked_likelihood() {
+        // Prior x ~ N(0, 1); a measurement x = 2.5 with sigma 0.02: in one
+        // step only a handful of particles survive.
+        let ll = |p: Pose2| -0.5 * (p.x - 2.5).powi(2) / 0.0004;
+        let cov = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 0.01]];
+        let mut one = filter(2000);
+        one.init_gaussian(Pose2::default(), cov);
+        one.reweight_log(ll);
+        one.resample();
+        let mut prog = filter(2000);
+        prog.init_gaussian(Pose2::default(), cov);
+        let ys0: HashSet<u64> = prog
+            .particles()
+            .iter()
+            .map(|p| p.pose.y.to_bits())
+            .collect();
+        let out = prog.correct_progressive(ll, &[Point2::new(1.0, 0.0)], 0.3, 8, 0.2);
+        assert!(out.stages > 1 && out.ess_single_step < 20.0, "{out:?}");
+        assert_normalised(&prog);
+        let distinct = |f: &PoseFilter| {
+            let mut xs: Vec<u64> = f.particles().iter().map(|p| p.pose.x.to_bits()).collect();
+            xs.sort_unstable();
+            xs.dedup();
+            xs.len()
+        };
+        assert!(
+            distinct(&prog) > 5 * distinct(&one),
+            "{} vs {}",
+            distinct(&prog),
+            distinct(&one)
+        );
+        // Posterior mean ~ (1 * 2.5 + 0.0004 * 0) / 1.0004 = 2.499.
+        assert!((prog.mean().x - 2.5).abs() < 0.05, "{:?}", prog.mean());
+        // Only x was roughened: every y is one of the prior's.
+        assert!(
+            prog.particles()
+                .iter()
+                .all(|p| ys0.contains(&p.pose.y.to_bits()))
+        );
     }
 
     #[test]
