@@ -111,6 +111,17 @@ impl EstimatorMode {
     }
 }
 
+/// Scheduling policy of the pipeline's processes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Sched {
+    /// The default time-sharing scheduler (`SCHED_OTHER`).
+    Other,
+    /// `SCHED_FIFO` priority 20 for the stack's processes and the observer
+    /// (as on a robot; needs root or CAP_SYS_NICE / an rtprio limit).
+    Fifo,
+}
+
 /// Arguments of `mfnav bench`.
 #[derive(Debug, Clone, clap::Args)]
 pub struct BenchArgs {
@@ -145,6 +156,9 @@ pub struct BenchArgs {
     /// Estimator mode of the pipeline runs.
     #[arg(long, value_enum, default_value_t = EstimatorMode::DeadReckoning)]
     pub estimator_mode: EstimatorMode,
+    /// Scheduling policy of the pipeline's processes.
+    #[arg(long, value_enum, default_value_t = Sched::Other)]
+    pub pipeline_sched: Sched,
     /// Recorded pipeline time per particle count, seconds [default: 30; quick: 3].
     #[arg(long)]
     pub pipeline_seconds: Option<f64>,
@@ -154,7 +168,9 @@ pub struct BenchArgs {
     /// Write the results as JSON.
     #[arg(long)]
     pub json: Option<PathBuf>,
-    /// Write the results as a Markdown section for the README.
+    /// Write the results as a Markdown section for the README. When the file
+    /// exists and holds the lines `<!-- mfnav-bench:begin -->` and
+    /// `<!-- mfnav-bench:end -->`, only the text between them is replaced.
     #[arg(long)]
     pub markdown: Option<PathBuf>,
     /// Write an SVG plot of the latency distributions.
@@ -183,6 +199,7 @@ impl Default for BenchArgs {
             no_pipeline: false,
             particles: vec![500, 2000, 5000],
             estimator_mode: EstimatorMode::DeadReckoning,
+            pipeline_sched: Sched::Other,
             pipeline_seconds: None,
             pipeline_warmup_seconds: None,
             json: None,
@@ -207,6 +224,8 @@ pub struct Settings {
     pub cpus: Vec<usize>,
     /// Estimator mode of the pipeline.
     pub estimator_mode: EstimatorMode,
+    /// Scheduling policy of the pipeline's processes.
+    pub pipeline_sched: Sched,
     /// Scan rate of the pipeline, Hz.
     pub scan_hz: f64,
     /// Recorded pipeline seconds per particle count.
@@ -328,8 +347,16 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
         eprintln!("wrote {}", p.display());
     }
     if let Some(p) = &args.markdown {
-        std::fs::write(p, report::markdown(&report))
-            .with_context(|| format!("writing {}", p.display()))?;
+        let section = report::markdown(&report);
+        let existing = std::fs::read_to_string(p).ok();
+        let text = match existing
+            .as_deref()
+            .and_then(|e| report::splice(e, &section))
+        {
+            Some(spliced) => spliced,
+            None => section,
+        };
+        std::fs::write(p, text).with_context(|| format!("writing {}", p.display()))?;
         eprintln!("wrote {}", p.display());
     }
     if let Some(p) = &args.plot {
@@ -434,6 +461,7 @@ pub fn measure(args: &BenchArgs) -> anyhow::Result<Report> {
                 dir: &tmp,
                 particles: n,
                 mode: args.estimator_mode,
+                sched: args.pipeline_sched,
                 scans: pipeline_scans,
                 warmup: pipeline_warmup,
             };
@@ -446,6 +474,20 @@ pub fn measure(args: &BenchArgs) -> anyhow::Result<Report> {
         }
     }
     bar.finish_and_clear();
+    let hop = transports
+        .iter()
+        .find(|t| {
+            t.name == "plumbing-event"
+                && t.payload == "scan1081"
+                && t.pinning == "separate"
+                && t.method == "oneway"
+        })
+        .map(|t| t.stats.p50_ns);
+    if let Some(hop) = hop {
+        for run in &mut pipeline.runs {
+            pipeline::derive_p50(run, hop);
+        }
+    }
 
     let mut machine = machine_start;
     machine.loadavg_end = loadavg();
@@ -457,6 +499,7 @@ pub fn measure(args: &BenchArgs) -> anyhow::Result<Report> {
             warmup,
             cpus: cpus.iter().take(2).copied().collect(),
             estimator_mode: args.estimator_mode,
+            pipeline_sched: args.pipeline_sched,
             scan_hz,
             pipeline_seconds,
             pipeline_warmup_seconds,
@@ -673,8 +716,28 @@ struct PipelineRunner<'a> {
     dir: &'a Path,
     particles: usize,
     mode: EstimatorMode,
+    sched: Sched,
     scans: u64,
     warmup: u64,
+}
+
+/// Makes `cmd`'s process run under `SCHED_FIFO` when asked.
+fn with_sched(mut cmd: Command, sched: Sched) -> Command {
+    if sched == Sched::Fifo {
+        use std::os::unix::process::CommandExt;
+        // SAFETY: the hook only calls sched_setscheduler(2), which is
+        // async-signal-safe, between fork and exec.
+        unsafe {
+            cmd.pre_exec(|| {
+                let param = libc::sched_param { sched_priority: 20 };
+                if libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) != 0 {
+                    return Err(std::io::Error::last_os_error());
+                }
+                Ok(())
+            });
+        }
+    }
+    cmd
 }
 
 impl PipelineRunner<'_> {
@@ -687,7 +750,7 @@ impl PipelineRunner<'_> {
                 p.display()
             );
         }
-        Ok(quiet(Command::new(p)))
+        Ok(with_sched(quiet(Command::new(p)), self.sched))
     }
 
     fn execute(&self, bar: &ProgressBar, base: u64) -> anyhow::Result<pipeline::PipelineRun> {
@@ -719,7 +782,9 @@ impl PipelineRunner<'_> {
                 .args(["--warmup", &self.warmup.to_string()])
                 .arg("--out")
                 .arg(&out);
-            Child::spawn("observer", quiet(cmd)).context("starting the observer")?
+            Child::spawn("observer", with_sched(quiet(cmd), self.sched)).context(
+                "starting the observer (with --pipeline-sched fifo: needs root or CAP_SYS_NICE)",
+            )?
         };
         expect_line(&mut observer, "observer", "ready", Duration::from_secs(30))?;
 

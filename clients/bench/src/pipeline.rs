@@ -99,6 +99,9 @@ pub struct ScanRecord {
     pub pose_rx: u64,
     /// Receipt of the first cmd_vel answering it.
     pub cmd_rx: u64,
+    /// Pose particles the estimator reported in the answering pose.
+    #[serde(default)]
+    pub particle_count: u32,
 }
 
 /// Runs the observer to completion (the body of the observer process).
@@ -123,34 +126,40 @@ pub fn run_observer(args: &ObserverArgs) -> anyhow::Result<()> {
         let step = (|| -> anyhow::Result<Control> {
             // Later stages drain the earlier ones first, so a scan is always
             // timed before its pose and a pose before its command.
-            let mut drain_scans = |records: &mut BTreeMap<u64, ScanRecord>| {
+            let drain_scans = |records: &mut BTreeMap<u64, ScanRecord>, seen: &mut u64| {
                 scans.drain(|m| {
                     let r = records.entry(m.header.seq).or_default();
                     r.seq = m.header.seq;
                     r.stamp_ns = m.header.stamp_ns;
                     r.scan_rx = now_ns();
-                    seen += 1;
+                    *seen += 1;
                 })
             };
             match event {
                 LoopEvent::Ready(i) if i == scan_in => {
-                    drain_scans(&mut records)?;
+                    let before = seen;
+                    drain_scans(&mut records, &mut seen)?;
+                    if seen / 40 != before / 40 {
+                        println!("progress {seen}");
+                    }
                 }
                 LoopEvent::Ready(i) if i == pose_in => {
-                    drain_scans(&mut records)?;
+                    drain_scans(&mut records, &mut seen)?;
                     poses.drain(|m| {
                         let r = records.entry(m.scan_seq).or_default();
                         if r.pose_rx == 0 {
                             r.pose_rx = now_ns();
+                            r.particle_count = m.particle_count;
                         }
                     })?;
                 }
                 LoopEvent::Ready(i) if i == cmd_in => {
-                    drain_scans(&mut records)?;
+                    drain_scans(&mut records, &mut seen)?;
                     poses.drain(|m| {
                         let r = records.entry(m.scan_seq).or_default();
                         if r.pose_rx == 0 {
                             r.pose_rx = now_ns();
+                            r.particle_count = m.particle_count;
                         }
                     })?;
                     cmds.drain(|m| {
@@ -171,9 +180,6 @@ pub fn run_observer(args: &ObserverArgs) -> anyhow::Result<()> {
                     }
                 }
                 _ => {}
-            }
-            if seen.is_multiple_of(40) && seen > 0 {
-                println!("progress {seen}");
             }
             // Two more scans give the last wanted one time to be answered.
             if seen >= wanted + 2 {
@@ -214,8 +220,30 @@ pub struct PipelineRun {
     pub with_pose: u64,
     /// Of those, scans a cmd_vel answered.
     pub with_cmd: u64,
+    /// Particle counts the estimator reported in its poses (min, max) over
+    /// the recorded scans: the configuration really took effect.
+    pub reported_particles: (u32, u32),
     /// Statistics per stage (see [`STAGES`]).
     pub stages: BTreeMap<String, Stats>,
+    /// Estimates of the stages the observer cannot see directly, medians in
+    /// ns (see [`derive_p50`]); empty when the run measured no transports.
+    #[serde(default)]
+    pub derived_p50_ns: BTreeMap<String, u64>,
+}
+
+/// Splits the observed stages with the transport hop measured in the same
+/// run (`hop_ns`: the `plumbing-event` one-way median of the scan, separate
+/// cores): a hop each for driver -> estimator and estimator -> navigator,
+/// and the rest of `scan_to_pose` / `pose_to_cmd` as the processes' cycles.
+/// Medians do not subtract exactly: these are estimates, labelled as such.
+pub fn derive_p50(run: &mut PipelineRun, hop_ns: u64) {
+    let p50 = |k: &str| run.stages.get(k).map_or(0, |s| s.p50_ns);
+    let (s2p, p2c) = (p50("scan_to_pose"), p50("pose_to_cmd"));
+    let d = &mut run.derived_p50_ns;
+    d.insert("driver_to_estimator_hop".into(), hop_ns);
+    d.insert("estimator_cycle".into(), s2p.saturating_sub(hop_ns));
+    d.insert("estimator_to_navigator_hop".into(), hop_ns);
+    d.insert("navigator_cycle".into(), p2c.saturating_sub(hop_ns));
 }
 
 /// Turns the observer's records into stage statistics, skipping the first
@@ -248,6 +276,11 @@ pub fn analyse(particles: usize, records: &[ScanRecord], warmup: u64, scans: u64
             interval.push(w[1].scan_rx.saturating_sub(w[0].scan_rx));
         }
     }
+    let counts = kept
+        .iter()
+        .filter(|r| r.pose_rx > 0)
+        .map(|r| r.particle_count);
+    let reported_particles = (counts.clone().min().unwrap_or(0), counts.max().unwrap_or(0));
     let mut stages = BTreeMap::new();
     stages.insert("scan_to_pose".to_string(), Stats::of_samples(&s2p));
     stages.insert("pose_to_cmd".to_string(), Stats::of_samples(&p2c));
@@ -258,7 +291,9 @@ pub fn analyse(particles: usize, records: &[ScanRecord], warmup: u64, scans: u64
         scans: kept.len() as u64,
         with_pose: s2p.len() as u64,
         with_cmd: s2c.len() as u64,
+        reported_particles,
         stages,
+        derived_p50_ns: BTreeMap::new(),
     }
 }
 
@@ -283,12 +318,14 @@ mod tests {
                 } else {
                     1_000_000 + k * 25_000_000 + 2_500_000
                 },
+                particle_count: 2000,
             })
             .collect();
         let run = analyse(2000, &records, 2, 100);
         assert_eq!(run.scans, 8);
         assert_eq!(run.with_pose, 7);
         assert_eq!(run.with_cmd, 7);
+        assert_eq!(run.reported_particles, (2000, 2000));
         let s2c = run.stages["scan_to_cmd"];
         assert!((2_490_000..=2_510_000).contains(&s2c.p50_ns));
         let p2c = run.stages["pose_to_cmd"];

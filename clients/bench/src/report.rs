@@ -169,8 +169,8 @@ pub fn terminal_table(r: &Report) -> String {
     if !r.pipeline.runs.is_empty() {
         let _ = writeln!(
             s,
-            "\nPipeline (realtime, {} Hz scans, estimator {:?}), microseconds, as seen by the observer",
-            r.settings.scan_hz, r.settings.estimator_mode
+            "\nPipeline (realtime, {} Hz scans, estimator {:?}, scheduler {:?}), microseconds, as seen by the observer",
+            r.settings.scan_hz, r.settings.estimator_mode, r.settings.pipeline_sched
         );
         let _ = writeln!(
             s,
@@ -194,9 +194,22 @@ pub fn terminal_table(r: &Report) -> String {
             }
             let _ = writeln!(
                 s,
-                "{:>9} scans {}, answered by a pose {}, by a cmd_vel {}",
-                "", run.scans, run.with_pose, run.with_cmd
+                "{:>9} scans {}, answered by a pose {}, by a cmd_vel {}; particles reported {}..{}",
+                "",
+                run.scans,
+                run.with_pose,
+                run.with_cmd,
+                run.reported_particles.0,
+                run.reported_particles.1
             );
+            if !run.derived_p50_ns.is_empty() {
+                let parts: Vec<String> = run
+                    .derived_p50_ns
+                    .iter()
+                    .map(|(k, v)| format!("{k} {}", us(*v)))
+                    .collect();
+                let _ = writeln!(s, "{:>9} derived p50 (estimate): {}", "", parts.join(", "));
+            }
         }
     }
     if !r.targets.is_empty() {
@@ -271,11 +284,12 @@ pub fn markdown(r: &Report) -> String {
     if !r.pipeline.runs.is_empty() {
         let _ = writeln!(
             s,
-            "Pipeline: sim driver (realtime, {} Hz), estimator ({:?}), navigator, all event wake-up; \
-             microseconds as seen by an observer process (each figure includes the observer's wake-up); \
-             {} s recorded after {} s warm-up per particle count.\n",
+            "Pipeline: sim driver (realtime, {} Hz), estimator ({:?}), navigator, all event wake-up, \
+             scheduler {:?}; microseconds as seen by an observer process (each figure includes the \
+             observer's wake-up); {} s recorded after {} s warm-up per particle count.\n",
             r.settings.scan_hz,
             r.settings.estimator_mode,
+            r.settings.pipeline_sched,
             r.settings.pipeline_seconds,
             r.settings.pipeline_warmup_seconds
         );
@@ -297,6 +311,38 @@ pub fn markdown(r: &Report) -> String {
                     us(st.p999_ns),
                     us(st.max_ns),
                     st.samples
+                );
+            }
+        }
+        if r.pipeline
+            .runs
+            .iter()
+            .any(|run| !run.derived_p50_ns.is_empty())
+        {
+            let _ = writeln!(
+                s,
+                "\nDerived medians (estimates: the observed stage minus the `plumbing-event` one-way \
+                 scan median of this run as the hop), microseconds:\n"
+            );
+            let _ = writeln!(
+                s,
+                "| particles | driver -> estimator hop | estimator cycle | estimator -> navigator hop | navigator cycle |"
+            );
+            let _ = writeln!(s, "|---:|---:|---:|---:|---:|");
+            for run in &r.pipeline.runs {
+                let d = |k: &str| {
+                    run.derived_p50_ns
+                        .get(k)
+                        .map_or("-".to_string(), |v| us(*v))
+                };
+                let _ = writeln!(
+                    s,
+                    "| {} | {} | {} | {} | {} |",
+                    run.particles,
+                    d("driver_to_estimator_hop"),
+                    d("estimator_cycle"),
+                    d("estimator_to_navigator_hop"),
+                    d("navigator_cycle")
                 );
             }
         }
@@ -325,6 +371,19 @@ pub fn markdown(r: &Report) -> String {
         }
     }
     s
+}
+
+/// Marker lines between which `--markdown` replaces a README's section.
+pub const BEGIN_MARKER: &str = "<!-- mfnav-bench:begin -->";
+/// See [`BEGIN_MARKER`].
+pub const END_MARKER: &str = "<!-- mfnav-bench:end -->";
+
+/// `existing` with the text between the markers replaced by `section`, or
+/// `None` when the markers are missing.
+pub fn splice(existing: &str, section: &str) -> Option<String> {
+    let b = existing.find(BEGIN_MARKER)? + BEGIN_MARKER.len();
+    let e = b + existing[b..].find(END_MARKER)?;
+    Some(format!("{}\n{}{}", &existing[..b], section, &existing[e..]))
 }
 
 const COLORS: [RGBColor; 6] = [
@@ -402,6 +461,13 @@ pub fn plot(r: &Report, path: &Path) -> anyhow::Result<()> {
                     .configure_mesh()
                     .x_desc("percentile (nines: 1 = 90%, 2 = 99%, 3 = 99.9%)")
                     .y_desc("latency, us")
+                    .y_label_formatter(&|v| {
+                        if *v >= 1.0 {
+                            format!("{v:.0}")
+                        } else {
+                            format!("{v:.1}")
+                        }
+                    })
                     .draw()?;
                 for t in lines {
                     let idx = names.iter().position(|n| *n == t.name).unwrap_or(0);
@@ -430,4 +496,20 @@ pub fn plot(r: &Report, path: &Path) -> anyhow::Result<()> {
     draw()
         .map_err(|e| anyhow::anyhow!("{e}"))
         .with_context(|| format!("plotting {}", path.display()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn splice_replaces_only_the_marked_section() {
+        let readme = format!("# Title\n\n{BEGIN_MARKER}\nold table\n{END_MARKER}\n\nTail.\n");
+        let out = splice(&readme, "new table\n").unwrap();
+        assert_eq!(
+            out,
+            format!("# Title\n\n{BEGIN_MARKER}\nnew table\n{END_MARKER}\n\nTail.\n")
+        );
+        assert!(splice("no markers", "x").is_none());
+    }
 }
