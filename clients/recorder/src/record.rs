@@ -44,13 +44,16 @@ pub struct RecordSummary {
     pub dropped: u64,
 }
 
-/// One sample ready to be written: its raw bytes and its viewer messages.
+/// One sample taken from shared memory, to be encoded and written by the
+/// writer thread (the wait loop only copies, so it keeps up with the stack).
 struct Pending {
     raw_channel: u16,
+    topic: Topic,
     seq: u64,
     stamp_ns: u64,
-    raw: Vec<u8>,
-    viewer: Vec<(u16, Vec<u8>)>,
+    /// Wall clock at receipt, nanoseconds since the Unix epoch (the MCAP log time).
+    received_ns: u64,
+    msg: Box<dyn Encodable + Send>,
 }
 
 type Render<M> = fn(&M, &Channels) -> Vec<(u16, Value)>;
@@ -62,8 +65,27 @@ struct Channels {
     tf: u16,
 }
 
+trait Encodable {
+    fn raw(&self) -> &[u8];
+    fn viewer(&self) -> Vec<(u16, Value)>;
+}
+
+struct Held<M: Message> {
+    m: Box<M>,
+    render: Render<M>,
+    channels: Channels,
+}
+
+impl<M: Message> Encodable for Held<M> {
+    fn raw(&self) -> &[u8] {
+        raw_bytes(&*self.m)
+    }
+    fn viewer(&self) -> Vec<(u16, Value)> {
+        (self.render)(&self.m, &self.channels)
+    }
+}
+
 trait AnyTap {
-    fn topic(&self) -> Topic;
     fn listener(&self) -> &Listener<ipc::Service>;
     fn drain(&self, out: &mut Vec<Pending>) -> anyhow::Result<()>;
     fn dropped(&self) -> u64;
@@ -76,25 +98,26 @@ struct Tap<M: Message> {
     render: Render<M>,
 }
 
-impl<M: Message> AnyTap for Tap<M> {
-    fn topic(&self) -> Topic {
-        M::TOPIC
-    }
+impl<M: Message + Send> AnyTap for Tap<M> {
     fn listener(&self) -> &Listener<ipc::Service> {
         self.sub.listener()
     }
     fn drain(&self, out: &mut Vec<Pending>) -> anyhow::Result<()> {
         self.sub.drain(|m| {
-            let viewer = (self.render)(m, &self.channels)
-                .into_iter()
-                .map(|(ch, v)| (ch, serde_json::to_vec(&v).expect("JSON values serialise")))
-                .collect();
+            let mut copy = zeroed::<M>();
+            // SAFETY: both point to a valid `M`; the box is a separate allocation.
+            unsafe { std::ptr::copy_nonoverlapping(m as *const M, &mut *copy as *mut M, 1) };
             out.push(Pending {
                 raw_channel: self.raw_channel,
+                topic: M::TOPIC,
                 seq: m.header().seq,
                 stamp_ns: m.header().stamp_ns,
-                raw: raw_bytes(m).to_vec(),
-                viewer,
+                received_ns: wall_ns(),
+                msg: Box::new(Held::<M> {
+                    m: copy,
+                    render: self.render,
+                    channels: self.channels,
+                }),
             });
         })?;
         Ok(())
@@ -116,6 +139,10 @@ const CAUSAL_ORDER: [Topic; 9] = [
     Topic::CmdVel,
     Topic::NavStatus,
 ];
+
+fn causal_rank(t: Topic) -> usize {
+    CAUSAL_ORDER.iter().position(|c| *c == t).unwrap_or(CAUSAL_ORDER.len())
+}
 
 struct Schemas {
     raw: BTreeMap<&'static str, u16>,
@@ -196,22 +223,17 @@ pub fn record_with_summary(args: RecordArgs) -> anyhow::Result<RecordSummary> {
         };
         taps.push(tap);
     }
-    // Drain order: reversed causal order (taps are already in it); writing
-    // goes in causal order, so an output is never written before the inputs
-    // that were sent before it.
-    let mut summary = RecordSummary::default();
-    let mut last_log_time = 0u64;
-    let mut pass = |writer: &mut mcap::Writer<BufWriter<std::fs::File>>| -> anyhow::Result<u64> {
-        let mut per_tap: Vec<Vec<Pending>> = Vec::with_capacity(taps.len());
-        for tap in &taps {
-            let mut out = Vec::new();
-            tap.drain(&mut out)?;
-            per_tap.push(out);
-        }
-        let mut n = 0;
-        for (tap, pending) in taps.iter().zip(per_tap).rev() {
-            for p in pending {
-                let log_time = wall_ns().max(last_log_time);
+    // The writer thread encodes and writes; the wait loop only copies out of
+    // shared memory. Drain order is reversed causal order (taps are in it),
+    // writing goes in causal order, so an output is never written before the
+    // inputs that were sent before it.
+    let (tx, rx) = std::sync::mpsc::channel::<Vec<Pending>>();
+    let writer_thread = std::thread::spawn(move || -> anyhow::Result<RecordSummary> {
+        let mut summary = RecordSummary::default();
+        let mut last_log_time = 0u64;
+        for batch in rx {
+            for p in batch {
+                let log_time = p.received_ns.max(last_log_time);
                 last_log_time = log_time;
                 let header = |channel_id| mcap::records::MessageHeader {
                     channel_id,
@@ -219,15 +241,32 @@ pub fn record_with_summary(args: RecordArgs) -> anyhow::Result<RecordSummary> {
                     log_time,
                     publish_time: p.stamp_ns,
                 };
-                writer.write_to_known_channel(&header(p.raw_channel), &p.raw)?;
-                for (ch, json) in &p.viewer {
-                    writer.write_to_known_channel(&header(*ch), json)?;
+                writer.write_to_known_channel(&header(p.raw_channel), p.msg.raw())?;
+                for (ch, v) in p.msg.viewer() {
+                    let json = serde_json::to_vec(&v).expect("JSON values serialise");
+                    writer.write_to_known_channel(&header(ch), &json)?;
                 }
-                *summary.per_topic.entry(tap.topic().as_str().to_string()).or_default() += 1;
-                n += 1;
+                *summary.per_topic.entry(p.topic.as_str().to_string()).or_default() += 1;
             }
         }
-        Ok(n)
+        writer.finish().context("finishing the MCAP file")?;
+        Ok(summary)
+    });
+    let pass = || -> anyhow::Result<Vec<Pending>> {
+        let mut per_tap: Vec<Vec<Pending>> = Vec::with_capacity(taps.len());
+        for tap in &taps {
+            let mut out = Vec::new();
+            tap.drain(&mut out)?;
+            per_tap.push(out);
+        }
+        let mut batch: Vec<Pending> = per_tap.into_iter().rev().flatten().collect();
+        // A pass may also catch what the producers sent while it drained
+        // (odometry of the next tick after the scan it drained). Within a
+        // pass, order by stamp, ties in causal order (the sort is stable, so
+        // each topic stays in sequence): a tick's odometry is stamped at or
+        // before its scan, the next tick's after.
+        batch.sort_by_key(|p| (p.stamp_ns, causal_rank(p.topic)));
+        Ok(batch)
     };
 
     let mut waits = WaitLoop::new();
@@ -241,11 +280,16 @@ pub fn record_with_summary(args: RecordArgs) -> anyhow::Result<RecordSummary> {
     let mut failure = None;
     tracing::info!(namespace = %args.namespace, output = %args.output.display(), "recording");
     waits.run(|event| {
-        match pass(&mut writer) {
-            Ok(n) => {
+        match pass() {
+            Ok(batch) => {
+                let n = batch.len() as u64;
                 total += n;
                 if n > 0 {
                     last_sample = Some(Instant::now());
+                    if tx.send(batch).is_err() {
+                        // The writer failed; its error is reported below.
+                        return Control::Stop;
+                    }
                 }
             }
             Err(e) => {
@@ -271,14 +315,19 @@ pub fn record_with_summary(args: RecordArgs) -> anyhow::Result<RecordSummary> {
     if let Some(e) = failure {
         return Err(e.context("recording failed"));
     }
-    pass(&mut writer)?;
-    drop(pass);
+    let rest = pass()?;
+    if !rest.is_empty() {
+        let _ = tx.send(rest);
+    }
+    drop(tx);
+    let mut summary = writer_thread
+        .join()
+        .map_err(|_| anyhow::anyhow!("the MCAP writer thread panicked"))??;
     summary.dropped = taps.iter().map(|t| t.dropped()).sum();
-    writer.finish().context("finishing the MCAP file")?;
     Ok(summary)
 }
 
-fn tap<M: Message>(
+fn tap<M: Message + Send>(
     stack: &Stack,
     writer: &mut mcap::Writer<BufWriter<std::fs::File>>,
     schemas: &mut Schemas,
@@ -310,7 +359,7 @@ fn tap<M: Message>(
 
 /// A tap whose viewer channel uses mfnav's own JSON schema, inferred from a
 /// sample with one element in every array.
-fn own<M: Message + OwnSample>(
+fn own<M: Message + Send + OwnSample>(
     stack: &Stack,
     writer: &mut mcap::Writer<BufWriter<std::fs::File>>,
     schemas: &mut Schemas,
