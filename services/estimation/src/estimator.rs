@@ -596,6 +596,23 @@ impl Estimator {
         self.seq.active()
     }
 
+    /// Continues a course at waypoint `index` (a restarted estimator process
+    /// resumes where its predecessor was): every earlier waypoint is marked
+    /// reached. Returns the active index, which is `index` clamped to the
+    /// course (equal to the count when the course was finished).
+    pub fn resume_at(&mut self, index: usize) -> usize {
+        while self.seq.active() < index.min(self.states.len()) {
+            let a = self.seq.active();
+            let at = self.states[a].corrected.mean;
+            let ev = self.seq.update(at, at);
+            self.states[a].status = WaypointStatus::Reached;
+            if let SequenceEvent::Switched { .. } = ev {
+                self.activate_current();
+            }
+        }
+        self.seq.active()
+    }
+
     /// Feeds one odometry reading. The relative motion since the previous
     /// reading accumulates until it exceeds `update_min_d` or `update_min_a`
     /// (AMCL's gating); then the particles move by one noisy sample of it.
