@@ -837,6 +837,17 @@ impl Estimator {
             self.correction_due = false;
         }
 
+        // Pending waypoints carry the current pose spread.
+        let spread = self
+            .pose
+            .position_gaussian(self.params.waypoint.min_sigma)
+            .cov;
+        for st in &mut self.states {
+            if st.status == WaypointStatus::Pending {
+                st.corrected.cov = spread;
+            }
+        }
+
         // 7. Sequencing with the believed pose and the corrected waypoint.
         if active < self.states.len() {
             self.states[active].corrected = self.wp.estimate();

@@ -27,18 +27,20 @@
 //! - [`PoseFilter`] (the paper's STEP 1): particles over (x, y, yaw); the
 //!   sampled odometry model of Thrun et al., Probabilistic Robotics,
 //!   Table 5.6, with AMCL's `diff` conventions ([`motion`]); LIDAR
-//!   likelihood field (Thrun et al. section 6.4, AMCL) precomputed once per
-//!   map ([`field`]); GNSS; ESS-triggered low-variance resampling
-//!   (Table 4.4); optional KLD-adaptive particle count (Fox 2003) and
-//!   AMCL's `alpha_slow`/`alpha_fast` random injection ([`resample`]).
+//!   likelihood field (Thrun et al. section 6.4, Table 6.3; AMCL's
+//!   parameters and, optionally, its `1 + sum pz^3` combination)
+//!   precomputed once per map ([`field`]); GNSS; ESS-triggered low-variance
+//!   resampling (Table 4.4); optional KLD-adaptive particle count (Fox 2003)
+//!   and AMCL's `alpha_slow`/`alpha_fast` random injection ([`resample`]).
 //! - [`WaypointFilter`] (STEP 2, eqs. 1-11): particles around the active
 //!   waypoint with the self-position spread, weighted by the geometric
 //!   measurement of [`constraint`] (wall: paper Fig. 2; corner: Fig. 3).
 //! - Mutual feedback (STEP 3, eq. 12, section 3.3) inside
 //!   [`Estimator::on_scan`]: closed-form product of the measured and prior
 //!   waypoint PDFs; pose particles re-weighted only along the directions the
-//!   walls constrain, then resampled; the narrowed pose spread sets the
-//!   waypoint spread. `feedback = false` is the paper's "Feedback OFF"
+//!   walls constrain, then resampled (progressively, Musso et al. 2001, when
+//!   the constraint is much tighter than the pose spread); the narrowed pose
+//!   spread sets the waypoint spread. `feedback = false` is the paper's "Feedback OFF"
 //!   baseline.
 //!
 //! Configuration is [`EstimatorParams`] (serde, every key defaulted and
