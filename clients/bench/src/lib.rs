@@ -415,7 +415,10 @@ pub fn measure(args: &BenchArgs) -> anyhow::Result<Report> {
         let (a, b) = match pin {
             Pinning::Separate if cpus.len() >= 2 => (cpus[0], cpus[1]),
             Pinning::Separate => {
-                bar.println(format!("only one CPU available: skipping {t} {p} separate"));
+                note(
+                    &bar,
+                    &format!("only one CPU available: skipping {t} {p} separate"),
+                );
                 base += iterations + warmup;
                 continue;
             }
@@ -525,6 +528,15 @@ fn progress_bar(total: u64) -> ProgressBar {
         bar.set_style(style.progress_chars("=> "));
     }
     bar
+}
+
+/// A line for the user, above the bar (or on stderr when the bar is hidden).
+fn note(bar: &ProgressBar, msg: &str) {
+    if bar.is_hidden() {
+        eprintln!("{msg}");
+    } else {
+        bar.println(msg);
+    }
 }
 
 /// The directory of the current executable (its parent for test binaries in `deps/`).
@@ -834,9 +846,10 @@ impl PipelineRunner<'_> {
         for (name, s) in statuses {
             // Exit codes 0 (course finished) and the signal-ended exits are fine.
             if s.code().is_some_and(|c| c != 0) {
-                bar.println(format!(
-                    "note: {name} exited with {s} during the pipeline run"
-                ));
+                note(
+                    bar,
+                    &format!("note: {name} exited with {s} during the pipeline run"),
+                );
             }
         }
         let records: Vec<pipeline::ScanRecord> = serde_json::from_slice(
