@@ -277,6 +277,11 @@ pub struct EvalReport {
     pub lidar_map: Score,
     /// Odometry alone over the same window.
     pub odometry: Score,
+    /// Absolute position error against the corrected (SLAM) poses in the
+    /// window, lidar-map: (mean, max) metres; `None` without `--corrected`.
+    pub lidar_map_vs_corrected: Option<(f64, f64)>,
+    /// The same for odometry alone.
+    pub odometry_vs_corrected: Option<(f64, f64)>,
     /// Timing of the lidar-map run.
     pub timing: Timing,
     /// The waypoint feedback comparison, when run.
@@ -291,6 +296,24 @@ fn mean_std(v: &[f64]) -> (f64, f64) {
     let m = v.iter().sum::<f64>() / n;
     let var = v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / n;
     (m, var.sqrt())
+}
+
+/// Position error of `traj` at the corrected poses it covers: (mean, max).
+pub fn error_vs_corrected(traj: &[(u64, Pose2)], corrected: &[CorrectedPose]) -> (f64, f64) {
+    let (t0, t1) = match (traj.first(), traj.last()) {
+        (Some(a), Some(b)) => (a.0, b.0),
+        _ => return (f64::NAN, f64::NAN),
+    };
+    let errs: Vec<f64> = corrected
+        .iter()
+        .filter(|c| (t0..=t1).contains(&c.stamp_ns))
+        .filter_map(|c| {
+            crate::waypoints::lookup(traj, c.stamp_ns)
+                .map(|p| p.position().distance(c.pose.position()))
+        })
+        .collect();
+    let max = errs.iter().copied().fold(f64::NAN, f64::max);
+    (mean_std(&errs).0, max)
 }
 
 /// Relation parameters used for every trajectory: interpolation across gaps
@@ -537,6 +560,14 @@ pub fn evaluate(args: &EvalLogArgs) -> anyhow::Result<EvalReport> {
         params,
         lidar_map: Score::from(&lidar),
         odometry: Score::from(&odom_score),
+        lidar_map_vs_corrected: start
+            .corrected
+            .as_ref()
+            .map(|c| error_vs_corrected(&rp.trajectory, c)),
+        odometry_vs_corrected: start
+            .corrected
+            .as_ref()
+            .map(|c| error_vs_corrected(&odom, c)),
         timing: Timing::from(&rp),
         feedback,
     })
@@ -584,6 +615,12 @@ pub fn print_report(r: &EvalReport) {
         println!(
             "{name:<20} {:>6}  {:>8.3} m  {:>7.3} m  {:>6.2} d  {:>5.2} d",
             s.used, s.trans_mean, s.trans_std, s.rot_mean_deg, s.rot_std_deg
+        );
+    }
+    if let (Some(l), Some(o)) = (r.lidar_map_vs_corrected, r.odometry_vs_corrected) {
+        println!(
+            "position error against the corrected poses: lidar-map mean {:.3} m (max {:.3}), odometry mean {:.3} m (max {:.3})",
+            l.0, l.1, o.0, o.1
         );
     }
     let t = &r.timing;
