@@ -462,3 +462,29 @@ fn random_injection_after_a_kidnap_in_lidar_mode() {
     );
     assert_eq!(est.counters().injected as usize, injected);
 }
+
+#[test]
+fn resume_and_skip_advance_the_course() {
+    let wps: Vec<Waypoint> = (0..3)
+        .map(|k| Waypoint {
+            position: p(5.0 * k as f64, 1.0),
+            constraint: Constraint::Wall { d: 1.0 },
+        })
+        .collect();
+    let mut est = dr(EstimatorParams::default(), wps, Pose2::default(), 0.1);
+    assert_eq!(est.active_index(), 0);
+    assert_eq!(est.resume_at(2), 2);
+    let st: Vec<_> = est.waypoints().iter().map(|w| w.status).collect();
+    assert_eq!(
+        st,
+        vec![
+            WaypointStatus::Reached,
+            WaypointStatus::Reached,
+            WaypointStatus::Active
+        ]
+    );
+    assert_eq!(est.skip_active(), 3);
+    assert!(est.is_finished());
+    assert_eq!(est.waypoints()[2].status, WaypointStatus::Skipped);
+    assert_eq!(est.resume_at(10), 3);
+}
