@@ -15,12 +15,12 @@ enum Command {
     /// `mfnav map build`.
     MapBuild(mfnav_logeval::MapBuildArgs),
     /// `mfnav eval-log`.
-    EvalLog(mfnav_logeval::EvalLogArgs),
+    EvalLog(Box<mfnav_logeval::EvalLogArgs>),
 }
 
 fn main() -> anyhow::Result<()> {
     match Cli::parse().command {
         Command::MapBuild(a) => mfnav_logeval::map_build(a),
-        Command::EvalLog(a) => mfnav_logeval::eval_log(a),
+        Command::EvalLog(a) => mfnav_logeval::eval_log(*a),
     }
 }

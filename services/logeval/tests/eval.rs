@@ -20,7 +20,11 @@ fn truth() -> Vec<(u64, Pose2)> {
             let t = i as f64 * 0.1;
             (
                 1_000_000_000_000 + i * 100_000_000,
-                Pose2::new(2.0 * t.cos() + 0.3 * t, 2.0 * t.sin(), normalize_angle(t + 1.5708)),
+                Pose2::new(
+                    2.0 * t.cos() + 0.3 * t,
+                    2.0 * t.sin(),
+                    normalize_angle(t + std::f64::consts::FRAC_PI_2),
+                ),
             )
         })
         .collect()
@@ -79,7 +83,14 @@ fn odometry_in_another_frame_scores_only_its_relative_error() {
     let start = truth[100].1;
     let traj = odometry_trajectory(&log, 50..150, start);
     assert_eq!(traj.first().map(|p| p.0), Some(truth[100].0));
-    assert!(traj.first().unwrap().1.position().distance(start.position()) < 1e-9);
+    assert!(
+        traj.first()
+            .unwrap()
+            .1
+            .position()
+            .distance(start.position())
+            < 1e-9
+    );
     assert_eq!(traj.last().map(|p| p.0), Some(truth[298].0));
     let s = evaluate_relations(&traj, &relations, &relation_params());
     // Relations inside samples 100..298 are scored, the others skipped.

@@ -102,11 +102,7 @@ fn a_window_of_the_mit_bag_replays_in_lockstep_through_the_estimator_process() {
         if let Some(s) = drv.wait_timeout(Duration::from_millis(20)) {
             break s;
         }
-        assert!(
-            seen.len() <= COUNT,
-            "more poses than scans: {}",
-            seen.len()
-        );
+        assert!(seen.len() <= COUNT, "more poses than scans: {}", seen.len());
         if est.wait_timeout(Duration::ZERO).is_some() {
             panic!("the estimator exited early");
         }
@@ -125,7 +121,8 @@ fn a_window_of_the_mit_bag_replays_in_lockstep_through_the_estimator_process() {
     eprintln!("{summary}");
     assert!(summary.starts_with("replay done:"), "{summary}");
     assert!(
-        summary.contains(&format!("scans={COUNT} ")) && summary.contains(&format!("answered={COUNT} ")),
+        summary.contains(&format!("scans={COUNT} "))
+            && summary.contains(&format!("answered={COUNT} ")),
         "{summary}"
     );
     // The bag's /tf messages were skipped and counted.
@@ -156,7 +153,12 @@ fn a_truncated_bag_stops_the_driver_with_the_offset() {
     let cut = dir.join("cut.bag");
     std::fs::write(&cut, &bag[..bag.len() / 3]).unwrap();
     let out = Command::new(bin("mfnav-replay-driver"))
-        .args(["--namespace", &unique_namespace("cut"), "--mode", "lockstep"])
+        .args([
+            "--namespace",
+            &unique_namespace("cut"),
+            "--mode",
+            "lockstep",
+        ])
         .arg("--log")
         .arg(&cut)
         .env("RUST_LOG", "warn")
@@ -174,7 +176,12 @@ fn a_truncated_bag_stops_the_driver_with_the_offset() {
     let bad = dir.join("bad.clf");
     std::fs::write(&bad, lines.join("\n")).unwrap();
     let out = Command::new(bin("mfnav-replay-driver"))
-        .args(["--namespace", &unique_namespace("bad"), "--mode", "accelerated"])
+        .args([
+            "--namespace",
+            &unique_namespace("bad"),
+            "--mode",
+            "accelerated",
+        ])
         .arg("--log")
         .arg(&bad)
         .env("RUST_LOG", "warn")

@@ -91,7 +91,10 @@ struct Loaded {
 }
 
 fn is_bag(path: &Path) -> bool {
-    if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("bag")) {
+    if path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("bag"))
+    {
         return true;
     }
     let mut magic = [0u8; 7];
@@ -304,8 +307,15 @@ fn main() -> anyhow::Result<()> {
     let wall = started.map_or(0.0, |s| s.elapsed().as_secs_f64());
     let log_s = (events[events.len() - 1].stamp_ns() - t0) as f64 * 1e-9;
     if !log.skipped.is_empty() {
-        let s: Vec<String> = log.skipped.iter().map(|(k, v)| format!("{k}: {v}")).collect();
-        tracing::info!("skipped messages (unknown types or topics): {}", s.join(", "));
+        let s: Vec<String> = log
+            .skipped
+            .iter()
+            .map(|(k, v)| format!("{k}: {v}"))
+            .collect();
+        tracing::info!(
+            "skipped messages (unknown types or topics): {}",
+            s.join(", ")
+        );
     }
     let complete = next == events.len() && awaiting.is_none();
     tracing::info!(
