@@ -4,6 +4,7 @@
 //!   other-language clients are tested against).
 //! - `mfnav echo TOPIC`: print a topic's samples, typed, as text or JSON lines.
 //! - `mfnav up [DESCRIPTOR]`: start a whole stack and supervise it.
+//! - `mfnav experiment`: the paper's experiment, in-process, many trials.
 
 mod echo;
 mod launch;
@@ -29,6 +30,8 @@ enum Command {
     Echo(echo::EchoArgs),
     /// Start a whole stack from a deploy descriptor and supervise it.
     Up(launch::UpArgs),
+    /// Reproduce the paper's experiment in-process: many trials, feedback on and off.
+    Experiment(mfnav_experiment::ExperimentArgs),
 }
 
 fn main() -> anyhow::Result<std::process::ExitCode> {
@@ -76,5 +79,9 @@ fn main() -> anyhow::Result<std::process::ExitCode> {
         }
         Command::Echo(args) => echo::run(args).map(|()| std::process::ExitCode::SUCCESS),
         Command::Up(args) => launch::run(args),
+        Command::Experiment(args) => {
+            mfnav_experiment::run_cli(&args, &mut std::io::stdout().lock())?;
+            Ok(std::process::ExitCode::SUCCESS)
+        }
     }
 }

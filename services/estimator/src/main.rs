@@ -7,10 +7,10 @@
 //! the filter cycle, then publishes the waypoints and after them the pose, so
 //! a navigator woken by the pose always finds the matching waypoints.
 //!
-//! On start it looks for a pose already published in its namespace (the pose
-//! service keeps the last sample): if there is one, this is a restart after a
-//! crash, and the filter re-initialises around that pose instead of the
-//! configured start.
+//! After a crash the launcher restarts it with `--resume-pose` and
+//! `--resume-waypoint` (the last pose and active waypoint it observed): the
+//! filter then re-initialises around that pose and continues the course at
+//! that waypoint instead of starting over.
 
 use anyhow::{Context, bail};
 use clap::Parser;
@@ -20,7 +20,7 @@ use ipc_types::{
 };
 use mfnav_estimation::{Estimator, WaypointStatus};
 use mfnav_geom::{Point2, Pose2};
-use mfnav_plumbing::bridge::{odom_from_msg, pose_from_msg, pose_to_msg, scan_from_msg};
+use mfnav_plumbing::bridge::{odom_from_msg, pose_to_msg, scan_from_msg};
 use mfnav_plumbing::{Control, LoopEvent, Stack, WaitLoop};
 use mfnav_trial::{StackConfig, load_toml};
 use mfnav_world::Constraint;
@@ -50,6 +50,13 @@ struct Args {
     /// Override the config's mutual feedback switch.
     #[arg(long, value_parser = parse_on_off)]
     feedback: Option<bool>,
+    /// Resume from this pose `x,y,yaw` instead of `--start` (the launcher
+    /// passes the last published pose when it restarts a crashed estimator).
+    #[arg(long, value_parser = parse_pose)]
+    resume_pose: Option<Pose2>,
+    /// With `--resume-pose`: the waypoint index to continue at.
+    #[arg(long, default_value_t = 0)]
+    resume_waypoint: usize,
     /// Publish the particle cloud every N scans (0: never).
     #[arg(long, default_value_t = 10)]
     particles_every: u64,
@@ -113,18 +120,13 @@ fn main() -> anyhow::Result<()> {
     )?;
 
     let stack = Stack::open(&args.namespace, "estimator")?;
-    // A pose left by an earlier instance of this process means a restart.
-    let own_pose = stack.subscriber::<PoseEstimate>()?;
-    if let Some(last) = own_pose.latest()? {
-        let cov = [
-            [last.covariance[0], last.covariance[1], last.covariance[2]],
-            [last.covariance[3], last.covariance[4], last.covariance[5]],
-            [last.covariance[6], last.covariance[7], last.covariance[8]],
-        ];
-        estimator.reinitialize(pose_from_msg(&last.pose), cov)?;
-        tracing::warn!(pose = ?last.pose, "restarted: re-initialised from the last published pose");
+    if let Some(pose) = args.resume_pose {
+        // A restart after a crash: continue from where the last instance was.
+        let cov = [[0.05, 0.0, 0.0], [0.0, 0.05, 0.0], [0.0, 0.0, 0.01]];
+        estimator.reinitialize(pose, cov)?;
+        let active = estimator.resume_at(args.resume_waypoint);
+        tracing::warn!(?pose, active_waypoint = active, "resumed after a restart");
     }
-    drop(own_pose);
 
     let scans = stack.subscriber::<LaserScan>()?;
     let odoms = stack.subscriber::<Odometry>()?;

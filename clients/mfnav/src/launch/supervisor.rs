@@ -202,6 +202,27 @@ fn publisher_count(stack: &Stack, topic: Topic) -> anyhow::Result<usize> {
     })
 }
 
+/// Arguments that let a restarted estimator continue where its predecessor
+/// was: the last pose and active waypoint the launcher observed. Earlier
+/// resume arguments are replaced.
+fn resume_args(m: &mut Managed, monitor: &RunMonitor) -> Vec<String> {
+    if let Some(i) = m.command.iter().position(|a| a == "--resume-pose") {
+        m.command.truncate(i);
+    }
+    match (
+        m.spec.publishes.iter().any(|t| t == "pose"),
+        monitor.believed,
+    ) {
+        (true, Some(p)) => vec![
+            "--resume-pose".into(),
+            format!("{},{},{}", p.x, p.y, p.yaw),
+            "--resume-waypoint".into(),
+            monitor.active().to_string(),
+        ],
+        _ => Vec::new(),
+    }
+}
+
 /// Runs `mfnav up`.
 pub fn run(args: UpArgs) -> anyhow::Result<ExitCode> {
     let path = find_descriptor(args.descriptor)?;
@@ -356,6 +377,8 @@ pub fn run(args: UpArgs) -> anyhow::Result<ExitCode> {
                 if let Some(at) = m.restart_at {
                     if Instant::now() >= at {
                         m.restart_at = None;
+                        let resume = resume_args(m, &monitor);
+                        m.command.extend(resume);
                         match spawn(m) {
                             Ok(c) => {
                                 tracing::warn!(process = %m.spec.name, pid = c.id(), restart = m.restarts, "restarted");
