@@ -10,6 +10,8 @@
 """
 
 import ctypes
+import signal
+import threading
 
 import iceoryx2 as iox2
 
@@ -22,6 +24,7 @@ def open_node(name: str):
     node = (
         iox2.NodeBuilder.new()
         .name(iox2.NodeName.new(name))
+        .signal_handling_mode(iox2.SignalHandlingMode.Disabled)
         .create(iox2.ServiceType.Ipc)
     )
     node.try_cleanup_dead_nodes()
@@ -120,6 +123,31 @@ class Subscriber:
         return self._pubsub.dynamic_config.number_of_publishers
 
 
+_stop_requested = threading.Event()
+_handlers_installed = False
+
+
+def _request_stop(signum, frame):
+    _stop_requested.set()
+
+
+def _install_signal_handlers():
+    """SIGINT/SIGTERM end the wait; SIGCONT (after SIGSTOP) does not."""
+    global _handlers_installed
+    if _handlers_installed or threading.current_thread() is not threading.main_thread():
+        return
+    signal.signal(signal.SIGINT, _request_stop)
+    signal.signal(signal.SIGTERM, _request_stop)
+    # A handler (doing nothing) so that SIGCONT is seen as what it is.
+    signal.signal(signal.SIGCONT, lambda signum, frame: None)
+    _handlers_installed = True
+
+
+def stop_requested() -> bool:
+    """True once SIGINT or SIGTERM arrived (after a :class:`WaitLoop` was made)."""
+    return _stop_requested.is_set()
+
+
 class WaitLoop:
     """An iceoryx2 ``WaitSet`` over subscribers' listeners and timers.
 
@@ -127,10 +155,21 @@ class WaitLoop:
     ``("ready", sub)``, ``("deadline", sub)`` or ``("timer", index)``; it
     returns ``None`` on SIGINT/SIGTERM. A ready subscriber's listener is
     already drained; its samples wait in :meth:`Subscriber.drain`.
+
+    A process stopped with SIGSTOP and resumed with SIGCONT goes on waiting.
+    (Linux ends a pending ``epoll_wait`` with EINTR on SIGCONT, which
+    iceoryx2's own signal handling reports as an interrupt; so the wait set
+    runs with its signal handling disabled and Python's handlers for SIGINT
+    and SIGTERM decide.)
     """
 
     def __init__(self):
-        self._waitset = iox2.WaitSetBuilder.new().create(iox2.ServiceType.Ipc)
+        _install_signal_handlers()
+        self._waitset = (
+            iox2.WaitSetBuilder.new()
+            .signal_handling_mode(iox2.SignalHandlingMode.Disabled)
+            .create(iox2.ServiceType.Ipc)
+        )
         self._inputs = []  # (guard, subscriber)
         self._timers = []
 
@@ -149,12 +188,18 @@ class WaitLoop:
         return len(self._timers) - 1
 
     def wait(self):
-        ids, result = self._waitset.wait_and_process()
-        if result in (
-            iox2.WaitSetRunResult.Interrupt,
-            iox2.WaitSetRunResult.TerminationRequest,
-        ):
-            return None
+        while True:
+            if _stop_requested.is_set():
+                return None
+            ids, result = self._waitset.wait_and_process()
+            if _stop_requested.is_set():
+                return None
+            if ids or result not in (
+                iox2.WaitSetRunResult.Interrupt,
+                iox2.WaitSetRunResult.TerminationRequest,
+            ):
+                break
+            # EINTR without a stop request (SIGCONT, another signal): wait on.
         events = []
         for attachment in ids:
             for guard, sub in self._inputs:

@@ -1,0 +1,25 @@
+"""Test helper: prints the receipt time (CLOCK_MONOTONIC) of every scan and pose."""
+
+import json
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from mfnav_client import LaserScan, PoseEstimate, Subscriber, WaitLoop, open_node  # noqa: E402
+
+ns = sys.argv[1]
+node = open_node("py-observer")
+scans = Subscriber(node, ns, LaserScan)
+poses = Subscriber(node, ns, PoseEstimate)
+loop = WaitLoop()
+loop.input(scans)
+loop.input(poses)
+print("ready", flush=True)
+while loop.wait() is not None:
+    now = time.monotonic()
+    for s in scans.drain():
+        print(json.dumps({"t": now, "topic": "scan", "seq": s.header.seq}))
+    for p in poses.drain():
+        print(json.dumps({"t": now, "topic": "pose", "seq": p.header.seq, "scan_seq": p.scan_seq}))
+    sys.stdout.flush()
