@@ -46,7 +46,7 @@ fn last_seq(lines: &[String]) -> Option<u64> {
 }
 
 #[test]
-fn a_stopped_subscriber_does_not_slow_the_pipeline_and_resumes() {
+fn a_stopped_subscriber_does_not_slow_the_pipeline() {
     let ns = unique_namespace("sigstop");
     let probe = Stack::open(&ns, "test-probe").unwrap();
     let _est = Child::spawn("estimator", estimator(&ns)).unwrap();
