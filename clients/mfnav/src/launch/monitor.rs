@@ -22,6 +22,10 @@ pub struct WaypointError {
     pub loc_error_m: f64,
     /// Corrected waypoint carried into the true frame vs the true waypoint, metres.
     pub wp_error_m: f64,
+    /// Believed pose at the switch `[x, y, yaw]`.
+    pub believed: [f64; 3],
+    /// True pose at the switch `[x, y, yaw]`.
+    pub truth: [f64; 3],
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -133,6 +137,8 @@ impl RunMonitor {
                         s.corrected,
                         s.nominal,
                     ),
+                    believed: [believed.x, believed.y, believed.yaw],
+                    truth: [truth.x, truth.y, truth.yaw],
                 }),
                 _ => still.push(s),
             }
