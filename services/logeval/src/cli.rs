@@ -121,8 +121,11 @@ pub struct EvalLogArgs {
     pub feedback_seeds: usize,
     /// Waypoints per course of the comparison: the waypoints along the
     /// replayed path are cut into courses of this many, each driven from the
-    /// corrected pose at the previous course's end (the paper: 10).
-    #[arg(long, default_value_t = 10)]
+    /// corrected pose at the previous course's end. The paper's course has
+    /// 10; the Radish robots' wheel odometry drifts in heading so fast that
+    /// after about 20 m dead reckoning is off by more than the walls'
+    /// distance, so the default is 5 at 4 m.
+    #[arg(long, default_value_t = 5)]
     pub waypoints_per_course: usize,
     /// Path length between generated waypoints, metres.
     #[arg(long, default_value_t = 4.0)]
