@@ -173,6 +173,11 @@ pub struct BenchArgs {
     /// `<!-- mfnav-bench:end -->`, only the text between them is replaced.
     #[arg(long)]
     pub markdown: Option<PathBuf>,
+    /// Do not measure: render the table, `--markdown` and `--json` from a
+    /// report an earlier run wrote with `--json` (`--plot` needs a measuring
+    /// run: the JSON holds no distributions).
+    #[arg(long, conflicts_with = "plot")]
+    pub from_json: Option<PathBuf>,
     /// Write an SVG plot of the latency distributions.
     #[arg(long)]
     pub plot: Option<PathBuf>,
@@ -204,6 +209,7 @@ impl Default for BenchArgs {
             pipeline_warmup_seconds: None,
             json: None,
             markdown: None,
+            from_json: None,
             plot: None,
             bin_dir: None,
             world: None,
@@ -339,7 +345,13 @@ pub fn planned_runs(args: &BenchArgs) -> Vec<(Transport, PayloadKind, Pinning)> 
 
 /// Runs the benchmark (`mfnav bench`).
 pub fn run(args: BenchArgs) -> anyhow::Result<()> {
-    let report = measure(&args)?;
+    let report = match &args.from_json {
+        Some(p) => serde_json::from_slice::<Report>(
+            &std::fs::read(p).with_context(|| format!("reading {}", p.display()))?,
+        )
+        .with_context(|| format!("{} is not a report of mfnav bench --json", p.display()))?,
+        None => measure(&args)?,
+    };
     print!("{}", report::terminal_table(&report));
     if let Some(p) = &args.json {
         std::fs::write(p, serde_json::to_string_pretty(&report)?)
@@ -762,7 +774,12 @@ impl PipelineRunner<'_> {
                 p.display()
             );
         }
-        Ok(with_sched(quiet(Command::new(p)), self.sched))
+        let mut cmd = Command::new(p);
+        if std::env::var_os("RUST_LOG").is_none() {
+            // Their warnings at start-up (a deadline before the first pose) are expected.
+            cmd.env("RUST_LOG", "error");
+        }
+        Ok(with_sched(cmd, self.sched))
     }
 
     fn execute(&self, bar: &ProgressBar, base: u64) -> anyhow::Result<pipeline::PipelineRun> {

@@ -105,6 +105,14 @@ pub fn check_targets(r: &Report) -> Vec<TargetCheck> {
     out
 }
 
+/// A run's stages in pipeline order.
+fn ordered_stages(run: &crate::pipeline::PipelineRun) -> Vec<(&str, &crate::stats::Stats)> {
+    crate::pipeline::STAGES
+        .iter()
+        .filter_map(|(k, _)| run.stages.get(*k).map(|s| (*k, s)))
+        .collect()
+}
+
 fn machine_line(r: &Report) -> String {
     let m = &r.machine;
     format!(
@@ -178,7 +186,7 @@ pub fn terminal_table(r: &Report) -> String {
             "particles", "stage", "p50", "p90", "p99", "p99.9", "max", "n"
         );
         for run in &r.pipeline.runs {
-            for (stage, st) in &run.stages {
+            for (stage, st) in ordered_stages(run) {
                 let _ = writeln!(
                     s,
                     "{:>9} {:<14} {:>9} {:>9} {:>9} {:>9} {:>9} {:>7}",
@@ -299,7 +307,7 @@ pub fn markdown(r: &Report) -> String {
         );
         let _ = writeln!(s, "|---:|---|---:|---:|---:|---:|---:|---:|");
         for run in &r.pipeline.runs {
-            for (stage, st) in &run.stages {
+            for (stage, st) in ordered_stages(run) {
                 let _ = writeln!(
                     s,
                     "| {} | {} | {} | {} | {} | {} | {} | {} |",
@@ -347,8 +355,10 @@ pub fn markdown(r: &Report) -> String {
             }
         }
         let _ = writeln!(s, "\nStages:\n");
-        for (k, v) in &r.pipeline.stage_definitions {
-            let _ = writeln!(s, "- `{k}`: {v}");
+        for (k, _) in crate::pipeline::STAGES {
+            if let Some(v) = r.pipeline.stage_definitions.get(k) {
+                let _ = writeln!(s, "- `{k}`: {v}");
+            }
         }
         let _ = writeln!(s);
     }
@@ -380,9 +390,22 @@ pub const END_MARKER: &str = "<!-- mfnav-bench:end -->";
 
 /// `existing` with the text between the markers replaced by `section`, or
 /// `None` when the markers are missing.
+/// The markers count only as whole lines (prose may quote them).
 pub fn splice(existing: &str, section: &str) -> Option<String> {
-    let b = existing.find(BEGIN_MARKER)? + BEGIN_MARKER.len();
-    let e = b + existing[b..].find(END_MARKER)?;
+    let line_start = |from: usize, marker: &str| -> Option<usize> {
+        let mut at = from;
+        loop {
+            let i = at + existing[at..].find(marker)?;
+            let starts_line = i == 0 || existing.as_bytes()[i - 1] == b'\n';
+            let rest = &existing[i + marker.len()..];
+            if starts_line && (rest.is_empty() || rest.starts_with('\n')) {
+                return Some(i);
+            }
+            at = i + marker.len();
+        }
+    };
+    let b = line_start(0, BEGIN_MARKER)? + BEGIN_MARKER.len();
+    let e = line_start(b, END_MARKER)?;
     Some(format!("{}\n{}{}", &existing[..b], section, &existing[e..]))
 }
 
@@ -511,5 +534,12 @@ mod tests {
             format!("# Title\n\n{BEGIN_MARKER}\nnew table\n{END_MARKER}\n\nTail.\n")
         );
         assert!(splice("no markers", "x").is_none());
+        // A marker quoted in prose is not a marker.
+        let quoted = format!(
+            "Use `{BEGIN_MARKER}` and `{END_MARKER}`.\n{BEGIN_MARKER}\nold\n{END_MARKER}\n"
+        );
+        let out = splice(&quoted, "new\n").unwrap();
+        assert!(out.starts_with(&format!("Use `{BEGIN_MARKER}` and `{END_MARKER}`.\n")));
+        assert!(out.ends_with(&format!("{BEGIN_MARKER}\nnew\n{END_MARKER}\n")));
     }
 }
