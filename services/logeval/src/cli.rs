@@ -133,6 +133,10 @@ pub struct EvalLogArgs {
     /// At most this many waypoints (0: along the whole replayed path).
     #[arg(long, default_value_t = 0)]
     pub max_waypoints: usize,
+    /// Only walls running within this many degrees of the robot's heading
+    /// (beside the path, like corridor walls); 90 accepts any.
+    #[arg(long, default_value_t = 90.0)]
+    pub max_wall_angle_deg: f64,
     /// Write the generated waypoints here (YAML).
     #[arg(long)]
     pub waypoints_out: Option<PathBuf>,
@@ -534,6 +538,8 @@ pub fn evaluate(args: &EvalLogArgs) -> anyhow::Result<EvalReport> {
             let gen_params = WaypointGenParams {
                 spacing: args.waypoint_spacing,
                 max_count: args.max_waypoints,
+                max_wall_angle: (args.max_wall_angle_deg < 90.0)
+                    .then(|| args.max_wall_angle_deg.to_radians()),
                 ..WaypointGenParams::default()
             };
             let cmp = feedback_comparison(

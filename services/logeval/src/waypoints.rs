@@ -40,6 +40,10 @@ pub struct WaypointGenParams {
     pub min_extent: f64,
     /// At most this many waypoints (0: no limit).
     pub max_count: usize,
+    /// The wall must run within this angle of the robot's heading there,
+    /// radians (a corridor wall beside the path, as in the paper's course);
+    /// `None` accepts any direction.
+    pub max_wall_angle: Option<f64>,
 }
 
 impl Default for WaypointGenParams {
@@ -52,6 +56,7 @@ impl Default for WaypointGenParams {
             max_rms: 0.035,
             min_extent: 1.0,
             max_count: 0,
+            max_wall_angle: None,
         }
     }
 }
@@ -104,6 +109,15 @@ pub fn fit_line(pts: &[Point2]) -> Option<(Point2, Point2, f64, f64)> {
 /// the nearest occupied cell. `None` when the nearest obstacle is not a
 /// straight wall per `params` or is out of the `[min_d, max_d]` range.
 pub fn measure_wall(map: &OccupancyGrid, p: Point2, params: &WaypointGenParams) -> Option<f64> {
+    measure_wall_line(map, p, params).map(|(d, _)| d)
+}
+
+/// [`measure_wall`] with the wall's unit direction.
+pub fn measure_wall_line(
+    map: &OccupancyGrid,
+    p: Point2,
+    params: &WaypointGenParams,
+) -> Option<(f64, Point2)> {
     let search = params.max_d + 0.1;
     match infer_constraint(map, p, search) {
         Constraint::Wall { .. } | Constraint::Corner { .. } => {}
@@ -139,7 +153,9 @@ pub fn measure_wall(map: &OccupancyGrid, p: Point2, params: &WaypointGenParams) 
         return None;
     }
     let d = (p - c).dot(dir.perp()).abs();
-    (params.min_d..=params.max_d).contains(&d).then_some(d)
+    (params.min_d..=params.max_d)
+        .contains(&d)
+        .then_some((d, dir))
 }
 
 /// Waypoints along the corrected path (see the module documentation): one
@@ -163,7 +179,13 @@ pub fn generate_waypoints(
             break;
         }
         let p = c.pose.position();
-        if let Some(d) = measure_wall(map, p, params) {
+        let along = |dir: Point2| {
+            let h = Point2::new(c.pose.yaw.cos(), c.pose.yaw.sin());
+            params
+                .max_wall_angle
+                .is_none_or(|max| h.cross(dir).abs() <= max.sin())
+        };
+        if let Some((d, _)) = measure_wall_line(map, p, params).filter(|(_, dir)| along(*dir)) {
             out.push(PlacedWaypoint {
                 waypoint: Waypoint {
                     position: p,

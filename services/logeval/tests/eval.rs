@@ -140,6 +140,7 @@ fn a_short_mit_window_in_lidar_map_mode_beats_odometry() {
         waypoints_per_course: 2,
         waypoint_spacing: 4.0,
         max_waypoints: 4,
+        max_wall_angle_deg: 90.0,
         waypoints_out: Some(dir.join("waypoints.yaml")),
     };
     let r = mfnav_logeval::evaluate(&args).unwrap();
@@ -209,6 +210,7 @@ fn eval_log_without_a_start_is_an_error() {
         waypoints_per_course: 10,
         waypoint_spacing: 4.0,
         max_waypoints: 0,
+        max_wall_angle_deg: 90.0,
         waypoints_out: None,
     })
     .unwrap_err();

@@ -192,3 +192,39 @@ fn a_truncated_bag_stops_the_driver_with_the_offset() {
     assert!(err.contains("bad.clf: line 20, field"), "{err}");
     std::fs::remove_dir_all(dir).ok();
 }
+
+#[test]
+fn accelerated_mode_replays_a_carmen_log_and_ends_at_its_end() {
+    // No subscribers needed (--wait-for-subscribers 0): 100 scans of the
+    // MIT .clf (21.1 s of log) at 40x take about half a second.
+    let mut drv = Command::new(bin("mfnav-replay-driver"));
+    drv.args(["--namespace", &unique_namespace("accel")])
+        .args(["--mode", "accelerated", "--speed", "40"])
+        .args(["--count", "100", "--wait-for-subscribers", "0"])
+        .arg("--log")
+        .arg(radish("mit-csail.clf"))
+        .env("RUST_LOG", "warn");
+    let mut drv = Child::spawn("replay-driver", drv).unwrap();
+    let status = drv
+        .wait_timeout(Duration::from_secs(30))
+        .expect("driver ends");
+    assert!(status.success(), "{status:?}");
+    let summary = drv
+        .lines()
+        .iter()
+        .find(|l| l.starts_with("replay "))
+        .cloned()
+        .expect("summary line");
+    // The .clf has no ODOM lines: one odometry sample per laser line.
+    assert!(
+        summary.starts_with("replay done: scans=100 odom=100 answered=0"),
+        "{summary}"
+    );
+    let wall: f64 = summary
+        .split("wall_s=")
+        .nth(1)
+        .and_then(|s| s.trim().parse().ok())
+        .expect("wall_s");
+    // Paced, not as fast as possible: 21.1 s / 40 = 0.53 s.
+    assert!((0.4..5.0).contains(&wall), "{wall}");
+}
