@@ -314,3 +314,87 @@ pub fn courses(placed: &[PlacedWaypoint], per_course: usize) -> Vec<(usize, Vec<
 pub fn lookup(traj: &[(u64, Pose2)], t: u64) -> Option<Pose2> {
     pose_at(traj, t, &RelationParams::default())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_line_fit_recovers_the_line() {
+        let pts: Vec<Point2> = (0..20)
+            .map(|i| Point2::new(i as f64 * 0.1, 0.5 * i as f64 * 0.1 + 1.0))
+            .collect();
+        let (c, dir, rms, extent) = fit_line(&pts).unwrap();
+        assert!(rms < 1e-9);
+        assert!((dir.y / dir.x - 0.5).abs() < 1e-9);
+        assert!((extent - 1.9 * 1.25f64.sqrt()).abs() < 1e-9);
+        assert!((c.y - (0.5 * c.x + 1.0)).abs() < 1e-9);
+        assert!(fit_line(&pts[..2]).is_none());
+    }
+
+    /// A 10 x 6 m free grid with one straight wall along y = 4 m.
+    fn corridor() -> OccupancyGrid {
+        let mut g = OccupancyGrid::new(200, 120, 0.05, Pose2::default(), Cell::Free);
+        for c in 0..200 {
+            g.set(c, 80, Cell::Occupied); // centres at y = 4.025
+        }
+        g
+    }
+
+    #[test]
+    fn the_wall_distance_is_measured_from_the_map() {
+        let g = corridor();
+        let p = WaypointGenParams::default();
+        let d = measure_wall(&g, Point2::new(5.0, 3.0), &p).unwrap();
+        assert!((d - 1.025).abs() < 1e-6, "{d}");
+        // Too far from the wall, or with a clutter cell nearer than the wall.
+        assert_eq!(measure_wall(&g, Point2::new(5.0, 1.0), &p), None);
+        let mut cluttered = corridor();
+        cluttered.set(100, 55, Cell::Occupied);
+        assert_eq!(measure_wall(&cluttered, Point2::new(5.0, 3.0), &p), None);
+    }
+
+    #[test]
+    fn waypoints_follow_the_path_and_split_into_courses() {
+        let g = corridor();
+        let path: Vec<CorrectedPose> = (0..90)
+            .map(|i| CorrectedPose {
+                raw_index: 3 * i,
+                stamp_ns: i as u64 * 100_000_000,
+                pose: Pose2::new(0.5 + i as f64 * 0.1, 3.0, 0.0),
+                mean_diff: 0.0,
+            })
+            .collect();
+        let params = WaypointGenParams {
+            spacing: 2.0,
+            ..WaypointGenParams::default()
+        };
+        let placed = generate_waypoints(&g, &path, &params);
+        assert_eq!(placed.len(), 4);
+        for (k, w) in placed.iter().enumerate() {
+            assert_eq!(w.corrected_index, 20 * (k + 1));
+            assert_eq!(w.stamp_ns, path[w.corrected_index].stamp_ns);
+            assert!(
+                matches!(w.waypoint.constraint, Constraint::Wall { d } if (d - 1.025).abs() < 1e-6)
+            );
+        }
+        // Walls across the path are refused when asked for walls beside it.
+        let across = WaypointGenParams {
+            max_wall_angle: Some(0.3),
+            ..params.clone()
+        };
+        let turned: Vec<CorrectedPose> = path
+            .iter()
+            .map(|c| CorrectedPose {
+                pose: Pose2::new(c.pose.x, c.pose.y, std::f64::consts::FRAC_PI_2),
+                ..*c
+            })
+            .collect();
+        assert!(generate_waypoints(&g, &turned, &across).is_empty());
+        assert_eq!(generate_waypoints(&g, &path, &across).len(), 4);
+        let c = courses(&placed, 2);
+        assert_eq!(c.len(), 2);
+        assert_eq!((c[0].0, c[1].0), (0, placed[1].corrected_index));
+        assert_eq!(courses(&placed, 3).len(), 1);
+    }
+}
