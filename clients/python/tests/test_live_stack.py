@@ -14,6 +14,9 @@ def test_python_subscriber_receives_the_poses_the_stack_published(procs):
     ns = unique_namespace("poses")
     py = procs("print_poses", python_example("print_poses.py") + ["--namespace", ns, "--json"])
     assert py.wait_for_line(lambda l: l == "ready", 30), "the Python subscriber did not start"
+    particles = procs("read_particles", python_example("read_particles.py")
+                      + ["--namespace", ns, "--json", "--count", "3"])
+    assert particles.wait_for_line(lambda l: l == "ready", 30)
     echo = procs("echo", [rust_bin("mfnav"), "echo", "pose", "--json", "--namespace", ns])
     estimator, navigator, sim = stack_args(ns)
     procs("estimator", estimator)
@@ -53,6 +56,14 @@ def test_python_subscriber_receives_the_poses_the_stack_published(procs):
         assert p["pose"] == r["pose"], f"pose {seq}: {p['pose']} != {r['pose']}"
         assert bool(p["flags"] & 1) == r["feedback_applied"]
         assert p["scan_seq"] == seq  # lockstep: pose k answers scan k
+    # The particle reader saw clouds of the configured size with normalised weights.
+    assert particles.wait(10) == 0, "read_particles.py --count 3 should end by itself"
+    clouds = particles.json_lines()
+    assert len(clouds) == 3
+    for c in clouds:
+        assert c["pose_count"] == python[0]["particle_count"]
+        assert abs(c["pose_weight_sum"] - 1.0) < 1e-6
+        assert c["pose_std"]["x"] < 1.0 and c["pose_std"]["y"] < 1.0
     # The waypoints came along, one per pose, and name the course.
     assert len(waypoints) == len(python)
     assert waypoints[-1]["count"] == 10 and waypoints[-1]["pose_seq"] == rust_last

@@ -40,6 +40,10 @@ pub struct ReplayArgs {
     /// How long to wait for those subscribers.
     #[arg(long, default_value_t = 30_000)]
     pub start_timeout_ms: u64,
+    /// After the last sample, keep the publishers this long before leaving
+    /// (samples a subscriber has not taken yet go away with their publisher).
+    #[arg(long, default_value_t = 1000)]
+    pub linger_ms: u64,
 }
 
 /// What a replay did.
@@ -280,6 +284,9 @@ pub fn replay_with_summary(args: ReplayArgs) -> anyhow::Result<ReplaySummary> {
                 bail!("lockstep: no pose answered scan {seq} within {answer_timeout:?} (is an estimator running in namespace {}?)", args.namespace);
             }
         }
+    }
+    if !wait_for(Duration::from_millis(args.linger_ms))? {
+        summary.interrupted = true;
     }
     Ok(summary)
 }

@@ -113,6 +113,7 @@ fn replayed_scans_and_odometry_reproduce_the_recorded_poses_bit_for_bit() {
         answer_timeout_ms: 20_000,
         wait_for_subscribers: 1,
         start_timeout_ms: 30_000,
+        linger_ms: 0,
     })
     .expect("lockstep replay");
     est2.terminate(Duration::from_secs(10));
