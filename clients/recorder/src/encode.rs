@@ -66,11 +66,7 @@ pub(crate) const LASER_FRAME: &str = "laser";
 pub(crate) fn scan_json(m: &LaserScan) -> Value {
     let n = m.ranges().len();
     let num = |v: f32| {
-        if v.is_finite() {
-            json!(v)
-        } else {
-            Value::Null
-        }
+        if v.is_finite() { json!(v) } else { Value::Null }
     };
     let ranges: Vec<Value> = m.ranges().iter().map(|&r| num(r)).collect();
     let intensities: Vec<Value> = if m.has_intensities == 1 {
@@ -169,8 +165,10 @@ pub(crate) fn infer_schema(v: &Value) -> Value {
             None => json!({"type": "array", "items": {"type": "number"}}),
         },
         Value::Object(map) => {
-            let props: serde_json::Map<String, Value> =
-                map.iter().map(|(k, v)| (k.clone(), infer_schema(v))).collect();
+            let props: serde_json::Map<String, Value> = map
+                .iter()
+                .map(|(k, v)| (k.clone(), infer_schema(v)))
+                .collect();
             json!({"type": "object", "properties": props})
         }
     }
@@ -258,4 +256,81 @@ pub(crate) fn layout_of(type_name: &str) -> Vec<u8> {
         .into_iter()
         .find(|t| t.type_name == type_name);
     serde_json::to_vec(&layout).expect("layouts serialise")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn zeroed<M: Message>() -> Box<M> {
+        // SAFETY: all-zero bytes are a valid `Message`.
+        unsafe { Box::<M>::new_zeroed().assume_init() }
+    }
+
+    #[test]
+    fn raw_bytes_round_trip() {
+        let mut a = zeroed::<LaserScan>();
+        a.header.seq = 42;
+        a.beam_count = 3;
+        a.ranges[2] = 1.5;
+        let mut b = zeroed::<LaserScan>();
+        copy_from_raw(raw_bytes(&*a), &mut *b).unwrap();
+        assert_eq!(*a, *b);
+        assert!(copy_from_raw(&raw_bytes(&*a)[1..], &mut *b).is_err());
+    }
+
+    #[test]
+    fn laser_scan_json_follows_the_foxglove_fields() {
+        let mut m = zeroed::<LaserScan>();
+        m.header.stamp_ns = 1_500_000_000;
+        m.angle_min = -1.0;
+        m.angle_increment = 0.5;
+        m.beam_count = 5;
+        m.ranges[..5].copy_from_slice(&[1.0, f32::INFINITY, 2.0, f32::NAN, 3.0]);
+        let v = scan_json(&m);
+        assert_eq!(v["timestamp"], json!({"sec": 1, "nsec": 500_000_000}));
+        assert_eq!(v["end_angle"], json!(1.0));
+        assert_eq!(v["ranges"], json!([1.0, null, 2.0, null, 3.0]));
+        let schema: Value = serde_json::from_slice(&foxglove_laser_scan_schema()).unwrap();
+        for key in v.as_object().unwrap().keys() {
+            assert!(
+                schema["properties"].get(key).is_some(),
+                "{key} not in the schema"
+            );
+        }
+    }
+
+    #[test]
+    fn transforms_carry_the_yaw_as_a_quaternion() {
+        let p = Pose2D {
+            x: 1.0,
+            y: 2.0,
+            yaw: std::f64::consts::FRAC_PI_2,
+        };
+        let v = transform_json(0, "map", "base_link", &p);
+        let z = v["rotation"]["z"].as_f64().unwrap();
+        let w = v["rotation"]["w"].as_f64().unwrap();
+        assert!((z - 0.5f64.sqrt()).abs() < 1e-12 && (w - 0.5f64.sqrt()).abs() < 1e-12);
+        assert_eq!(v["translation"], json!({"x": 1.0, "y": 2.0, "z": 0.0}));
+    }
+
+    #[test]
+    fn inferred_schemas_describe_nested_arrays() {
+        let s = infer_schema(&json!({"a": [{"x": 1.0, "n": 2}], "b": "s"}));
+        assert_eq!(
+            s["properties"]["a"]["items"]["properties"]["x"]["type"],
+            "number"
+        );
+        assert_eq!(
+            s["properties"]["a"]["items"]["properties"]["n"]["type"],
+            "integer"
+        );
+        assert_eq!(s["properties"]["b"]["type"], "string");
+    }
+
+    #[test]
+    fn every_type_has_a_layout_schema() {
+        let v: Value = serde_json::from_slice(&layout_of("mfnav::PoseEstimate.v1")).unwrap();
+        assert_eq!(v["size"], json!(size_of::<PoseEstimate>()));
+    }
 }

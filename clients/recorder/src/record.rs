@@ -141,7 +141,10 @@ const CAUSAL_ORDER: [Topic; 9] = [
 ];
 
 fn causal_rank(t: Topic) -> usize {
-    CAUSAL_ORDER.iter().position(|c| *c == t).unwrap_or(CAUSAL_ORDER.len())
+    CAUSAL_ORDER
+        .iter()
+        .position(|c| *c == t)
+        .unwrap_or(CAUSAL_ORDER.len())
 }
 
 struct Schemas {
@@ -176,26 +179,47 @@ pub fn record_with_summary(args: RecordArgs) -> anyhow::Result<RecordSummary> {
         .context("starting the MCAP file")?;
 
     let stack = Stack::open(&args.namespace, "mfnav-record")?;
-    let scan_schema = writer.add_schema("foxglove.LaserScan", "jsonschema", &foxglove_laser_scan_schema())?;
-    let pif_schema = writer.add_schema("foxglove.PoseInFrame", "jsonschema", &foxglove_pose_in_frame_schema())?;
-    let tf_schema = writer.add_schema("foxglove.FrameTransform", "jsonschema", &foxglove_frame_transform_schema())?;
+    let scan_schema = writer.add_schema(
+        "foxglove.LaserScan",
+        "jsonschema",
+        &foxglove_laser_scan_schema(),
+    )?;
+    let pif_schema = writer.add_schema(
+        "foxglove.PoseInFrame",
+        "jsonschema",
+        &foxglove_pose_in_frame_schema(),
+    )?;
+    let tf_schema = writer.add_schema(
+        "foxglove.FrameTransform",
+        "jsonschema",
+        &foxglove_frame_transform_schema(),
+    )?;
     let no_meta = BTreeMap::new();
     let tf = writer.add_channel(tf_schema, "/tf", "json", &no_meta)?;
-    let mut schemas = Schemas { raw: BTreeMap::new() };
+    let mut schemas = Schemas {
+        raw: BTreeMap::new(),
+    };
 
     // Subscribe in causal order reversed, so odometry (what a lockstep driver
     // counts subscribers on) is opened last, once everything else is.
     let mut taps: Vec<Box<dyn AnyTap>> = Vec::new();
-    for topic in CAUSAL_ORDER.iter().rev().copied().filter(|t| topics.contains(t)) {
+    for topic in CAUSAL_ORDER
+        .iter()
+        .rev()
+        .copied()
+        .filter(|t| topics.contains(t))
+    {
         let tap: Box<dyn AnyTap> = match topic {
             Topic::Scan => {
-                let viewer = writer.add_channel(scan_schema, &viewer_topic(topic), "json", &no_meta)?;
+                let viewer =
+                    writer.add_channel(scan_schema, &viewer_topic(topic), "json", &no_meta)?;
                 tap::<LaserScan>(&stack, &mut writer, &mut schemas, viewer, tf, |m, c| {
                     vec![(c.viewer, scan_json(m))]
                 })?
             }
             Topic::Pose => {
-                let viewer = writer.add_channel(pif_schema, &viewer_topic(topic), "json", &no_meta)?;
+                let viewer =
+                    writer.add_channel(pif_schema, &viewer_topic(topic), "json", &no_meta)?;
                 tap::<PoseEstimate>(&stack, &mut writer, &mut schemas, viewer, tf, |m, c| {
                     let s = m.header.stamp_ns;
                     vec![
@@ -205,7 +229,8 @@ pub fn record_with_summary(args: RecordArgs) -> anyhow::Result<RecordSummary> {
                 })?
             }
             Topic::GroundTruth => {
-                let viewer = writer.add_channel(pif_schema, &viewer_topic(topic), "json", &no_meta)?;
+                let viewer =
+                    writer.add_channel(pif_schema, &viewer_topic(topic), "json", &no_meta)?;
                 tap::<GroundTruth>(&stack, &mut writer, &mut schemas, viewer, tf, |m, c| {
                     let s = m.header.stamp_ns;
                     vec![
@@ -214,12 +239,30 @@ pub fn record_with_summary(args: RecordArgs) -> anyhow::Result<RecordSummary> {
                     ]
                 })?
             }
-            Topic::Odom => own::<Odometry>(&stack, &mut writer, &mut schemas, tf, "mfnav.Odometry")?,
+            Topic::Odom => {
+                own::<Odometry>(&stack, &mut writer, &mut schemas, tf, "mfnav.Odometry")?
+            }
             Topic::Gnss => own::<GnssFix>(&stack, &mut writer, &mut schemas, tf, "mfnav.GnssFix")?,
-            Topic::Waypoints => own::<WaypointStates>(&stack, &mut writer, &mut schemas, tf, "mfnav.WaypointStates")?,
-            Topic::Particles => own::<ParticleCloud>(&stack, &mut writer, &mut schemas, tf, "mfnav.ParticleCloud")?,
-            Topic::CmdVel => own::<VelocityCommand>(&stack, &mut writer, &mut schemas, tf, "mfnav.VelocityCommand")?,
-            Topic::NavStatus => own::<NavStatus>(&stack, &mut writer, &mut schemas, tf, "mfnav.NavStatus")?,
+            Topic::Waypoints => own::<WaypointStates>(
+                &stack,
+                &mut writer,
+                &mut schemas,
+                tf,
+                "mfnav.WaypointStates",
+            )?,
+            Topic::Particles => {
+                own::<ParticleCloud>(&stack, &mut writer, &mut schemas, tf, "mfnav.ParticleCloud")?
+            }
+            Topic::CmdVel => own::<VelocityCommand>(
+                &stack,
+                &mut writer,
+                &mut schemas,
+                tf,
+                "mfnav.VelocityCommand",
+            )?,
+            Topic::NavStatus => {
+                own::<NavStatus>(&stack, &mut writer, &mut schemas, tf, "mfnav.NavStatus")?
+            }
         };
         taps.push(tap);
     }
@@ -246,7 +289,10 @@ pub fn record_with_summary(args: RecordArgs) -> anyhow::Result<RecordSummary> {
                     let json = serde_json::to_vec(&v).expect("JSON values serialise");
                     writer.write_to_known_channel(&header(ch), &json)?;
                 }
-                *summary.per_topic.entry(p.topic.as_str().to_string()).or_default() += 1;
+                *summary
+                    .per_topic
+                    .entry(p.topic.as_str().to_string())
+                    .or_default() += 1;
             }
         }
         writer.finish().context("finishing the MCAP file")?;
@@ -369,7 +415,9 @@ fn own<M: Message + Send + OwnSample>(
     let sample = M::sample().own_json();
     let schema = writer.add_schema(title, "jsonschema", &own_schema(title, &sample))?;
     let viewer = writer.add_channel(schema, &viewer_topic(M::TOPIC), "json", &BTreeMap::new())?;
-    tap::<M>(stack, writer, schemas, viewer, tf, |m, c| vec![(c.viewer, M::own_json(m))])
+    tap::<M>(stack, writer, schemas, viewer, tf, |m, c| {
+        vec![(c.viewer, M::own_json(m))]
+    })
 }
 
 /// A zeroed message with one element in each counted array, for schema inference.

@@ -124,18 +124,22 @@ pub fn replay_with_summary(args: ReplayArgs) -> anyhow::Result<ReplaySummary> {
         "--speed must be a positive number"
     );
     let wanted = crate::parse_topics(&args.topics)?;
-    let bytes = std::fs::read(&args.input)
-        .with_context(|| format!("reading {}", args.input.display()))?;
+    let bytes =
+        std::fs::read(&args.input).with_context(|| format!("reading {}", args.input.display()))?;
 
     // The raw channels present, by MCAP channel id.
     let mut recorded: HashMap<Topic, String> = HashMap::new();
     if let Some(summary) = mcap::Summary::read(&bytes)? {
         for ch in summary.channels.values() {
-            if ch.message_encoding == RAW_ENCODING {
-                if let Some(t) = ch.metadata.get("mfnav_topic").and_then(|t| Topic::parse(t)) {
-                    let schema = ch.schema.as_ref().map(|s| s.name.clone()).unwrap_or_default();
-                    recorded.insert(t, schema);
-                }
+            if ch.message_encoding == RAW_ENCODING
+                && let Some(t) = ch.metadata.get("mfnav_topic").and_then(|t| Topic::parse(t))
+            {
+                let schema = ch
+                    .schema
+                    .as_ref()
+                    .map(|s| s.name.clone())
+                    .unwrap_or_default();
+                recorded.insert(t, schema);
             }
         }
     }
@@ -156,14 +160,14 @@ pub fn replay_with_summary(args: ReplayArgs) -> anyhow::Result<ReplaySummary> {
     let mut pubs: HashMap<Topic, Box<dyn AnyPub>> = HashMap::new();
     for &t in &topics {
         let p = publisher(&stack, t)?;
-        if let Some(schema) = recorded.get(&t) {
-            if schema != p.type_name() {
-                bail!(
-                    "{}: topic {t} was recorded as {schema}, this build publishes {}",
-                    args.input.display(),
-                    p.type_name()
-                );
-            }
+        if let Some(schema) = recorded.get(&t)
+            && schema != p.type_name()
+        {
+            bail!(
+                "{}: topic {t} was recorded as {schema}, this build publishes {}",
+                args.input.display(),
+                p.type_name()
+            );
         }
         pubs.insert(t, p);
     }
@@ -281,7 +285,10 @@ pub fn replay_with_summary(args: ReplayArgs) -> anyhow::Result<ReplaySummary> {
                 return Ok(summary);
             }
             if !answered {
-                bail!("lockstep: no pose answered scan {seq} within {answer_timeout:?} (is an estimator running in namespace {}?)", args.namespace);
+                bail!(
+                    "lockstep: no pose answered scan {seq} within {answer_timeout:?} (is an estimator running in namespace {}?)",
+                    args.namespace
+                );
             }
         }
     }

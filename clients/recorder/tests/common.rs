@@ -17,7 +17,11 @@ pub fn repo() -> PathBuf {
 pub fn bin(name: &str) -> PathBuf {
     let exe = std::env::current_exe().expect("test executable path");
     // target/debug/deps/<test> -> target/debug/<name>
-    let path = exe.parent().and_then(|d| d.parent()).expect("target dir").join(name);
+    let path = exe
+        .parent()
+        .and_then(|d| d.parent())
+        .expect("target dir")
+        .join(name);
     assert!(
         path.exists(),
         "{} is missing: build it first (cargo build -p mfnav-estimator -p mfnav-navigator -p mfnav-drivers)",
@@ -52,13 +56,22 @@ pub fn navigator(ns: &str) -> Command {
 
 pub fn sim(ns: &str, mode: &str, time_limit_s: f64, wait_for_subscribers: usize) -> Command {
     let mut c = Command::new(bin("mfnav-sim-driver"));
-    c.args(["--namespace", ns, "--start", START, "--seed", "1", "--mode", mode])
-        .arg("--map")
-        .arg(world("map.yaml"))
-        .args(["--answer-timeout-ms", "20000"])
-        .args(["--time-limit-s", &time_limit_s.to_string()])
-        .args(["--wait-for-subscribers", &wait_for_subscribers.to_string()])
-        .env("RUST_LOG", "warn");
+    c.args([
+        "--namespace",
+        ns,
+        "--start",
+        START,
+        "--seed",
+        "1",
+        "--mode",
+        mode,
+    ])
+    .arg("--map")
+    .arg(world("map.yaml"))
+    .args(["--answer-timeout-ms", "20000"])
+    .args(["--time-limit-s", &time_limit_s.to_string()])
+    .args(["--wait-for-subscribers", &wait_for_subscribers.to_string()])
+    .env("RUST_LOG", "warn");
     c
 }
 

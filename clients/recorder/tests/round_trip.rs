@@ -19,7 +19,10 @@ fn raw_by_seq(bytes: &[u8], topic: &str) -> BTreeMap<u64, Vec<u8>> {
         if m.channel.topic == topic {
             assert_eq!(m.channel.message_encoding, RAW_ENCODING);
             let seq = u64::from_ne_bytes(m.data[..8].try_into().unwrap());
-            assert!(out.insert(seq, m.data.to_vec()).is_none(), "{topic}: seq {seq} twice");
+            assert!(
+                out.insert(seq, m.data.to_vec()).is_none(),
+                "{topic}: seq {seq} twice"
+            );
         }
     }
     out
@@ -28,7 +31,10 @@ fn raw_by_seq(bytes: &[u8], topic: &str) -> BTreeMap<u64, Vec<u8>> {
 fn pose_bytes(p: &PoseEstimate) -> Vec<u8> {
     // SAFETY: PoseEstimate is repr(C) without padding (layout test).
     unsafe {
-        std::slice::from_raw_parts((p as *const PoseEstimate).cast::<u8>(), size_of::<PoseEstimate>())
+        std::slice::from_raw_parts(
+            (p as *const PoseEstimate).cast::<u8>(),
+            size_of::<PoseEstimate>(),
+        )
     }
     .to_vec()
 }
@@ -57,8 +63,14 @@ fn replayed_scans_and_odometry_reproduce_the_recorded_poses_bit_for_bit() {
     let recorder = std::thread::spawn(move || mfnav_recorder::record_with_summary(rec_args));
     // Odometry subscribers: the estimator and the recorder.
     let mut driver = Child::spawn("sim", sim(&ns, "lockstep", 3.0, 2)).unwrap();
-    let status = driver.wait_timeout(Duration::from_secs(120)).expect("the sim driver ends");
-    assert_eq!(status.code(), Some(5), "the sim should stop at its time limit");
+    let status = driver
+        .wait_timeout(Duration::from_secs(120))
+        .expect("the sim driver ends");
+    assert_eq!(
+        status.code(),
+        Some(5),
+        "the sim should stop at its time limit"
+    );
     est.terminate(Duration::from_secs(10));
     nav.terminate(Duration::from_secs(10));
     let summary = recorder.join().unwrap().expect("recording");
@@ -69,8 +81,16 @@ fn replayed_scans_and_odometry_reproduce_the_recorded_poses_bit_for_bit() {
     let odoms = raw_by_seq(&bytes, &raw_topic(Topic::Odom));
     let poses = raw_by_seq(&bytes, &raw_topic(Topic::Pose));
     assert!(scans.len() >= 100, "only {} scans recorded", scans.len());
-    assert_eq!(scans.keys().copied().collect::<Vec<_>>(), (0..scans.len() as u64).collect::<Vec<_>>(), "scans lost");
-    assert_eq!(odoms.keys().copied().collect::<Vec<_>>(), (0..odoms.len() as u64).collect::<Vec<_>>(), "odometry lost");
+    assert_eq!(
+        scans.keys().copied().collect::<Vec<_>>(),
+        (0..scans.len() as u64).collect::<Vec<_>>(),
+        "scans lost"
+    );
+    assert_eq!(
+        odoms.keys().copied().collect::<Vec<_>>(),
+        (0..odoms.len() as u64).collect::<Vec<_>>(),
+        "odometry lost"
+    );
     assert_eq!(poses.len(), scans.len(), "one pose per scan");
 
     // Viewer channels with the standard schemas are there too.
@@ -80,14 +100,36 @@ fn replayed_scans_and_odometry_reproduce_the_recorded_poses_bit_for_bit() {
             .channels
             .values()
             .find(|c| c.topic == topic)
-            .and_then(|c| c.schema.as_ref().map(|s| (s.name.clone(), c.message_encoding.clone())))
+            .and_then(|c| {
+                c.schema
+                    .as_ref()
+                    .map(|s| (s.name.clone(), c.message_encoding.clone()))
+            })
     };
-    assert_eq!(schema_of(&viewer_topic(Topic::Scan)), Some(("foxglove.LaserScan".into(), "json".into())));
-    assert_eq!(schema_of(&viewer_topic(Topic::Pose)), Some(("foxglove.PoseInFrame".into(), "json".into())));
-    assert_eq!(schema_of(&viewer_topic(Topic::GroundTruth)), Some(("foxglove.PoseInFrame".into(), "json".into())));
-    assert_eq!(schema_of("/tf"), Some(("foxglove.FrameTransform".into(), "json".into())));
-    assert_eq!(schema_of(&viewer_topic(Topic::Odom)), Some(("mfnav.Odometry".into(), "json".into())));
-    assert_eq!(schema_of(&raw_topic(Topic::Scan)).map(|s| s.0), Some("mfnav::LaserScan.v1".into()));
+    assert_eq!(
+        schema_of(&viewer_topic(Topic::Scan)),
+        Some(("foxglove.LaserScan".into(), "json".into()))
+    );
+    assert_eq!(
+        schema_of(&viewer_topic(Topic::Pose)),
+        Some(("foxglove.PoseInFrame".into(), "json".into()))
+    );
+    assert_eq!(
+        schema_of(&viewer_topic(Topic::GroundTruth)),
+        Some(("foxglove.PoseInFrame".into(), "json".into()))
+    );
+    assert_eq!(
+        schema_of("/tf"),
+        Some(("foxglove.FrameTransform".into(), "json".into()))
+    );
+    assert_eq!(
+        schema_of(&viewer_topic(Topic::Odom)),
+        Some(("mfnav.Odometry".into(), "json".into()))
+    );
+    assert_eq!(
+        schema_of(&raw_topic(Topic::Scan)).map(|s| s.0),
+        Some("mfnav::LaserScan.v1".into())
+    );
     // A viewer message is valid JSON of the advertised shape.
     let first_scan_json = mcap::MessageStream::new(&bytes)
         .unwrap()

@@ -22,7 +22,11 @@ struct Observed {
 
 /// Pose rate (Hz) and scan -> pose delays (ms, sorted) of the poses received in `[a, b)`.
 fn window(o: &Observed, a: Instant, b: Instant) -> (f64, Vec<f64>) {
-    let in_window: Vec<_> = o.poses.iter().filter(|(_, _, t)| *t >= a && *t < b).collect();
+    let in_window: Vec<_> = o
+        .poses
+        .iter()
+        .filter(|(_, _, t)| *t >= a && *t < b)
+        .collect();
     let rate = in_window.len() as f64 / (b - a).as_secs_f64();
     let mut delays: Vec<f64> = in_window
         .iter()
@@ -40,9 +44,10 @@ fn pct(v: &[f64], p: f64) -> f64 {
 }
 
 fn last_seq(lines: &[String]) -> Option<u64> {
-    lines.iter().rev().find_map(|l| {
-        serde_json::from_str::<serde_json::Value>(l).ok()?["seq"].as_u64()
-    })
+    lines
+        .iter()
+        .rev()
+        .find_map(|l| serde_json::from_str::<serde_json::Value>(l).ok()?["seq"].as_u64())
 }
 
 #[test]
@@ -89,7 +94,9 @@ fn a_stopped_subscriber_does_not_slow_the_pipeline() {
                             o.scans.insert(m.header.seq, now);
                         })
                         .unwrap();
-                    poses.drain(|m| o.poses.push((m.header.seq, m.scan_seq, now))).unwrap();
+                    poses
+                        .drain(|m| o.poses.push((m.header.seq, m.scan_seq, now)))
+                        .unwrap();
                 }
                 if s2.load(Ordering::Relaxed) {
                     Control::Stop
@@ -138,11 +145,17 @@ fn a_stopped_subscriber_does_not_slow_the_pipeline() {
     eprintln!(
         "pose rate Hz: before {base_rate:.1}, stopped {stop_rate:.1}, resumed {after_rate:.1}; \
          scan->pose delay ms p50/p95: before {:.2}/{:.2}, stopped {:.2}/{:.2}, resumed {:.2}/{:.2}",
-        pct(&base_delay, 0.5), pct(&base_delay, 0.95),
-        pct(&stop_delay, 0.5), pct(&stop_delay, 0.95),
-        pct(&after_delay, 0.5), pct(&after_delay, 0.95),
+        pct(&base_delay, 0.5),
+        pct(&base_delay, 0.95),
+        pct(&stop_delay, 0.5),
+        pct(&stop_delay, 0.95),
+        pct(&after_delay, 0.5),
+        pct(&after_delay, 0.95),
     );
-    assert!(base_rate > 30.0, "the realtime stack should run near 40 Hz, got {base_rate:.1}");
+    assert!(
+        base_rate > 30.0,
+        "the realtime stack should run near 40 Hz, got {base_rate:.1}"
+    );
     assert!(
         (stop_rate - base_rate).abs() <= 0.1 * base_rate,
         "pose rate changed while a subscriber was stopped: {base_rate:.1} -> {stop_rate:.1} Hz"
@@ -161,9 +174,17 @@ fn a_stopped_subscriber_does_not_slow_the_pipeline() {
         "p95 scan->pose delay grew while a subscriber was stopped"
     );
     // Every scan of the stopped window was answered.
-    let stopped_poses: Vec<_> = o.poses.iter().filter(|p| p.2 >= at(5.5) && p.2 < at(11.0)).collect();
+    let stopped_poses: Vec<_> = o
+        .poses
+        .iter()
+        .filter(|p| p.2 >= at(5.5) && p.2 < at(11.0))
+        .collect();
     for w in stopped_poses.windows(2) {
-        assert_eq!(w[1].0, w[0].0 + 1, "the observer lost a pose while a subscriber was stopped");
+        assert_eq!(
+            w[1].0,
+            w[0].0 + 1,
+            "the observer lost a pose while a subscriber was stopped"
+        );
     }
     drop(o);
 
@@ -177,8 +198,14 @@ fn a_stopped_subscriber_does_not_slow_the_pipeline() {
     let status = driver.terminate(Duration::from_secs(10));
     eprintln!("sim driver: {status}");
     for i in 0..victims.len() {
-        assert!(before_stop[i].is_some(), "victim {i} received nothing before SIGSTOP");
-        assert_eq!(during_stop[i], before_stop[i], "victim {i} printed while stopped");
+        assert!(
+            before_stop[i].is_some(),
+            "victim {i} received nothing before SIGSTOP"
+        );
+        assert_eq!(
+            during_stop[i], before_stop[i],
+            "victim {i} printed while stopped"
+        );
     }
     let _ = pose_seq_at_resume;
 }

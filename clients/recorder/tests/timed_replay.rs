@@ -2,8 +2,8 @@
 //! possible, and delivers the recorded samples unchanged with their sequence numbers.
 
 use ipc_types::Odometry;
-use mfnav_plumbing::{Control, Stack, WaitLoop};
 use mfnav_plumbing::testing::unique_namespace;
+use mfnav_plumbing::{Control, Stack, WaitLoop};
 use mfnav_recorder::{RecordArgs, ReplayArgs};
 use std::time::{Duration, Instant};
 
@@ -98,7 +98,8 @@ fn replay_follows_the_recorded_timing_scaled_or_goes_as_fast_as_possible() {
     let span = PERIOD * (N - 1) as u32;
     let (t_half, got) = replay_into(&file, 2.0, false);
     assert!(
-        t_half >= span / 2 - Duration::from_millis(50) && t_half <= span / 2 + Duration::from_millis(400),
+        t_half >= span / 2 - Duration::from_millis(50)
+            && t_half <= span / 2 + Duration::from_millis(400),
         "speed 2 over a {span:?} recording took {t_half:?}"
     );
     let (t_fast, got_fast) = replay_into(&file, 1.0, true);
