@@ -31,7 +31,9 @@ def open_node(name: str):
     return node
 
 
-def _open_pair(node, namespace: str, msg_type):
+def _builders(node, namespace: str, msg_type):
+    """The publish-subscribe and event service builders of ``msg_type``'s
+    topic, configured exactly as the Rust plumbing configures them."""
     topic = msg_type.TOPIC
     if topic is None:
         raise ValueError(f"{msg_type.__name__} is not a top-level message")
@@ -46,7 +48,6 @@ def _open_pair(node, namespace: str, msg_type):
         .max_publishers(qos.max_publishers)
         .max_subscribers(qos.max_subscribers)
         .max_nodes(MAX_NODES_PER_SERVICE)
-        .open_or_create()
     )
     event = (
         node.service_builder(name)
@@ -54,9 +55,13 @@ def _open_pair(node, namespace: str, msg_type):
         .max_notifiers(qos.max_publishers + 2)
         .max_listeners(qos.max_subscribers + 2)
         .max_nodes(MAX_NODES_PER_SERVICE)
-        .open_or_create()
     )
     return pubsub, event, qos
+
+
+def _open_pair(node, namespace: str, msg_type):
+    pubsub, event, qos = _builders(node, namespace, msg_type)
+    return pubsub.open_or_create(), event.open_or_create(), qos
 
 
 class Publisher:
