@@ -27,6 +27,8 @@
 //! mfnav bench --pin both --json bench.json --markdown bench.md --plot bench.svg
 //! ```
 
+#![deny(missing_docs)]
+
 pub mod affinity;
 pub mod clock;
 pub mod payload;
