@@ -5,6 +5,9 @@
 //! - `mfnav echo TOPIC`: print a topic's samples, typed, as text or JSON lines.
 //! - `mfnav up [DESCRIPTOR]`: start a whole stack and supervise it.
 //! - `mfnav experiment`: the paper's experiment, in-process, many trials.
+//! - `mfnav bench`: latency of the transports and of the pipeline.
+//! - `mfnav record` / `mfnav replay`: MCAP recordings of the topics.
+//! - `mfnav map build` / `mfnav eval-log`: real robot logs.
 
 mod echo;
 mod launch;
@@ -32,6 +35,25 @@ enum Command {
     Up(launch::UpArgs),
     /// Reproduce the paper's experiment in-process: many trials, feedback on and off.
     Experiment(mfnav_experiment::ExperimentArgs),
+    /// Latency benchmark: transports between two processes, and the pipeline.
+    Bench(mfnav_bench::BenchArgs),
+    /// Record the stack's topics into an MCAP file.
+    Record(mfnav_recorder::RecordArgs),
+    /// Play an MCAP recording back into the topics.
+    Replay(mfnav_recorder::ReplayArgs),
+    /// Maps from robot logs.
+    Map {
+        #[command(subcommand)]
+        command: MapCommand,
+    },
+    /// Localisation accuracy on a real robot log against its ground-truth relations.
+    EvalLog(mfnav_logeval::EvalLogArgs),
+}
+
+#[derive(Subcommand)]
+enum MapCommand {
+    /// Build an occupancy grid (map_server format) from a log with known poses.
+    Build(mfnav_logeval::MapBuildArgs),
 }
 
 fn main() -> anyhow::Result<std::process::ExitCode> {
@@ -82,6 +104,19 @@ fn main() -> anyhow::Result<std::process::ExitCode> {
         Command::Experiment(args) => {
             mfnav_experiment::run_cli(&args, &mut std::io::stdout().lock())?;
             Ok(std::process::ExitCode::SUCCESS)
+        }
+        Command::Bench(args) => mfnav_bench::run(args).map(|()| std::process::ExitCode::SUCCESS),
+        Command::Record(args) => {
+            mfnav_recorder::record(args).map(|()| std::process::ExitCode::SUCCESS)
+        }
+        Command::Replay(args) => {
+            mfnav_recorder::replay(args).map(|()| std::process::ExitCode::SUCCESS)
+        }
+        Command::Map {
+            command: MapCommand::Build(args),
+        } => mfnav_logeval::map_build(args).map(|()| std::process::ExitCode::SUCCESS),
+        Command::EvalLog(args) => {
+            mfnav_logeval::eval_log(args).map(|()| std::process::ExitCode::SUCCESS)
         }
     }
 }
