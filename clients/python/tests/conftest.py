@@ -24,9 +24,13 @@ sys.path.insert(0, str(PYTHON_DIR))
 
 
 def rust_bin(name: str) -> str:
-    """Path of a workspace binary (``MFNAV_BIN`` overrides ``mfnav``)."""
+    """Path of a workspace binary in target/debug. ``MFNAV_BIN`` overrides
+    ``mfnav``; ``MFNAV_BIN_<NAME>`` any of them (``MFNAV_BIN_MFNAV_SIM_DRIVER``)."""
     if name == "mfnav" and os.environ.get("MFNAV_BIN"):
         return os.environ["MFNAV_BIN"]
+    override = os.environ.get("MFNAV_BIN_" + name.upper().replace("-", "_"))
+    if override:
+        return override
     path = TARGET / name
     if not path.exists():
         pytest.fail(
