@@ -593,12 +593,19 @@ pub fn evaluate(args: &EvalLogArgs) -> anyhow::Result<EvalReport> {
 /// `sigma_hit` = 0.3 m (the map and the SICK's beams are coarser than the
 /// simulated Hokuyo the defaults were tuned on) track both logs end to end;
 /// chosen by a small sweep on both logs over three seeds (README of the crate).
+///
+/// `jump_margin` = 0.4 (m and rad): the Intel odometry is stamped on arrival,
+/// in bursts (samples 0.3 ms apart carrying 3 cm steps), so the kidnap check
+/// at the default 0.05 fires on 894 of its 26915 samples and every false
+/// kidnap spreads the particles by 2 m. With 0.4 it fires only on real jumps
+/// (the MIT odometry's 0.8 m glitches). Intel: 0.094 -> 0.061 m.
 pub fn lidar_defaults() -> EstimatorParams {
     let mut p = EstimatorParams::default();
     p.motion.alpha1 = 0.1;
     p.motion.alpha2 = 0.05;
     p.motion.alpha3 = 0.2;
     p.motion.alpha4 = 0.02;
+    p.motion.jump_margin = 0.4;
     p.lidar.sigma_hit = 0.3;
     p.pose.particles = 5000;
     p

@@ -63,7 +63,7 @@ fn a_window_of_the_mit_bag_replays_in_lockstep_through_the_estimator_process() {
     std::fs::write(
         &config,
         "[estimator]\nmode = \"lidar-map\"\n[estimator.pose]\nparticles = 500\n\
-         [estimator.motion]\nalpha1 = 0.1\nalpha2 = 0.05\nalpha3 = 0.2\nalpha4 = 0.02\n\
+         [estimator.motion]\nalpha1 = 0.1\nalpha2 = 0.05\nalpha3 = 0.2\nalpha4 = 0.02\njump_margin = 0.4\n\
          [estimator.lidar]\nsigma_hit = 0.3\n",
     )
     .unwrap();
