@@ -12,8 +12,9 @@
 //!
 //! What a send and a receive are per transport:
 //!
-//! - `plumbing-event`: `Publisher::publish_with` (loans a sample, zero-fills
-//!   it in shared memory, writes the metadata, sends, notifies); the receiver
+//! - `plumbing-event`: `Publisher::publish_overwrite` (loans a sample, writes
+//!   the metadata in place in shared memory — a chunk is zero-filled only on
+//!   its first use —, sends, notifies); the receiver
 //!   waits in a `WaitLoop` (epoll) and `drain`s (which validates).
 //! - `plumbing-busy`: the same publisher; the receiver busy-polls with
 //!   `Subscriber::spin_receive` (or, with both processes on one core, a
@@ -350,7 +351,7 @@ fn plumbing_event<P: Payload>(args: &EndpointArgs, total: u64) -> anyhow::Result
         publisher.subscriber_count() >= 1 && subscriber.publisher_count() >= 1
     })?;
     let send = || {
-        publisher.publish_with(|m| {
+        publisher.publish_overwrite(|m| {
             m.fill_meta();
             m.header_mut().stamp_ns = now_ns();
         })
@@ -457,7 +458,7 @@ impl<P: Payload> Link for PlumbingBusy<P> {
         })
     }
     fn send(&mut self) -> anyhow::Result<()> {
-        self.publisher.publish_with(|m| {
+        self.publisher.publish_overwrite(|m| {
             m.fill_meta();
             m.header_mut().stamp_ns = now_ns();
         })?;

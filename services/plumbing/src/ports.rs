@@ -7,7 +7,8 @@ use iceoryx2::port::notifier::Notifier;
 use iceoryx2::prelude::*;
 use iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenOrCreateError;
 use ipc_types::{Message, Topic, service_name, validate_namespace};
-use std::cell::Cell;
+use std::cell::{Cell, RefCell};
+use std::collections::HashSet;
 use std::time::{Duration, Instant};
 
 type PubSubPort<M> = iceoryx2::port::publisher::Publisher<ipc::Service, M, ()>;
@@ -98,6 +99,7 @@ impl Stack {
             port,
             notifier,
             next_seq: Cell::new(0),
+            initialized: RefCell::new(HashSet::new()),
         })
     }
 
@@ -227,6 +229,8 @@ pub struct Publisher<M: Message> {
     port: PubSubPort<M>,
     notifier: Notifier<ipc::Service>,
     next_seq: Cell<u64>,
+    /// Chunk addresses this publisher has initialised (see `publish_overwrite`).
+    initialized: RefCell<HashSet<usize>>,
 }
 
 impl<M: Message> Publisher<M> {
@@ -240,14 +244,41 @@ impl<M: Message> Publisher<M> {
     /// number, sends it and notifies the listeners. Returns the sequence
     /// number used.
     pub fn publish_with(&self, fill: impl FnOnce(&mut M)) -> Result<u64, PlumbingError> {
+        self.publish_inner(true, fill)
+    }
+
+    /// Like [`Publisher::publish_with`], but without zero-filling a sample
+    /// memory that this publisher has filled before: `fill` finds the content
+    /// of an earlier sample (a valid `M`, zeroed on the memory's first use)
+    /// and must write every field it publishes, counts included. For large
+    /// payloads (point clouds, particle sets, the benchmark's blobs) this
+    /// saves a write of the whole sample per publish: the cost of a publish
+    /// then no longer grows with the payload size.
+    pub fn publish_overwrite(&self, fill: impl FnOnce(&mut M)) -> Result<u64, PlumbingError> {
+        self.publish_inner(false, fill)
+    }
+
+    fn publish_inner(
+        &self,
+        always_zero: bool,
+        fill: impl FnOnce(&mut M),
+    ) -> Result<u64, PlumbingError> {
         let send_err = |e: &dyn std::fmt::Debug| PlumbingError::Send {
             service: self.service.clone(),
             reason: format!("{e:?}"),
         };
         let mut sample = self.port.loan_uninit().map_err(|e| send_err(&e))?;
-        // SAFETY: `Message` guarantees that all-zero bytes are a valid `M`.
+        let address = sample.payload().as_ptr() as usize;
+        // A chunk this publisher already initialised still holds that valid
+        // `M`: only this publisher writes its data segment, and iceoryx2 does
+        // not clear chunks when it recycles them.
+        let first_use = self.initialized.borrow_mut().insert(address);
+        // SAFETY: `Message` guarantees that all-zero bytes are a valid `M`;
+        // a chunk seen before holds a fully written `M` (see above).
         let mut sample = unsafe {
-            core::ptr::write_bytes(sample.payload_mut().as_mut_ptr(), 0, 1);
+            if always_zero || first_use {
+                core::ptr::write_bytes(sample.payload_mut().as_mut_ptr(), 0, 1);
+            }
             sample.assume_init()
         };
         fill(sample.payload_mut());

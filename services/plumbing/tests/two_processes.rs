@@ -139,3 +139,34 @@ fn malformed_samples_are_dropped_and_counted() {
     assert_eq!((counts.delivered, counts.dropped), (2, 1));
     assert_eq!(subscriber.dropped(), 1);
 }
+
+#[test]
+fn publish_overwrite_hands_out_earlier_content_and_publish_with_zeros() {
+    let ns = unique_namespace("overwrite");
+    let stack = Stack::open(&ns, "both").unwrap();
+    let publisher = stack.publisher::<Odometry>().unwrap();
+    let subscriber = stack.subscriber::<Odometry>().unwrap();
+    // Cycle through the publisher's chunks until one comes back.
+    let mut seen_stale = false;
+    for k in 1..200 {
+        publisher
+            .publish_overwrite(|m| {
+                if m.linear != 0.0 {
+                    seen_stale = true;
+                }
+                m.linear = k as f64;
+                m.pose.x = k as f64;
+            })
+            .unwrap();
+        let mut got = Vec::new();
+        subscriber
+            .drain(|m| got.push((m.linear, m.pose.x)))
+            .unwrap();
+        assert_eq!(got, vec![(k as f64, k as f64)]);
+    }
+    assert!(seen_stale, "no chunk was ever reused");
+    // publish_with always starts from zero.
+    publisher
+        .publish_with(|m| assert_eq!(m.linear, 0.0))
+        .unwrap();
+}
