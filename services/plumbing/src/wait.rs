@@ -4,6 +4,7 @@ use crate::PlumbingError;
 use iceoryx2::port::listener::Listener;
 use iceoryx2::prelude::*;
 use iceoryx2::waitset::WaitSetRunResult;
+use iceoryx2_bb_posix::signal::{NonFatalFetchableSignal, SignalHandler};
 use std::time::Duration;
 
 /// What woke the loop.
@@ -109,29 +110,47 @@ impl<'a> WaitLoop<'a> {
             timer_guards.push(waitset.attach_interval(*period).map_err(|e| wait_err(&e))?);
         }
         let mut listener_error = None;
-        let result = waitset
-            .wait_and_process(|id| {
-                for (i, guard) in input_guards.iter().enumerate() {
-                    if id.has_event_from(guard) {
-                        // Consume the notifications; the samples stay queued.
-                        if let Err(e) = self.inputs[i].listener.try_wait(|_| {}) {
-                            listener_error = Some(format!("{e:?}"));
-                            return CallbackProgression::Stop;
-                        }
-                        return progression(on_event(LoopEvent::Ready(i)));
+        let mut on_wake = |id: iceoryx2::waitset::WaitSetAttachmentId<ipc::Service>| {
+            for (i, guard) in input_guards.iter().enumerate() {
+                if id.has_event_from(guard) {
+                    // Consume the notifications; the samples stay queued.
+                    if let Err(e) = self.inputs[i].listener.try_wait(|_| {}) {
+                        listener_error = Some(format!("{e:?}"));
+                        return CallbackProgression::Stop;
                     }
-                    if id.has_missed_deadline(guard) {
-                        return progression(on_event(LoopEvent::DeadlineMissed(i)));
-                    }
+                    return progression(on_event(LoopEvent::Ready(i)));
                 }
-                for (i, guard) in timer_guards.iter().enumerate() {
-                    if id.has_event_from(guard) {
-                        return progression(on_event(LoopEvent::Timer(i)));
-                    }
+                if id.has_missed_deadline(guard) {
+                    return progression(on_event(LoopEvent::DeadlineMissed(i)));
                 }
-                CallbackProgression::Continue
-            })
-            .map_err(|e| wait_err(&e))?;
+            }
+            for (i, guard) in timer_guards.iter().enumerate() {
+                if id.has_event_from(guard) {
+                    return progression(on_event(LoopEvent::Timer(i)));
+                }
+            }
+            CallbackProgression::Continue
+        };
+        let result = loop {
+            match waitset
+                .wait_and_process_once(&mut on_wake)
+                .map_err(|e| wait_err(&e))?
+            {
+                WaitSetRunResult::AllEventsHandled => continue,
+                // The wait returns "interrupted" for any signal that ends an
+                // epoll wait with EINTR, SIGCONT and SIGCHLD included. Only
+                // SIGINT and SIGTERM end the loop: a process resumed after
+                // SIGSTOP keeps running.
+                WaitSetRunResult::Interrupt => match SignalHandler::last_signal() {
+                    Some(NonFatalFetchableSignal::Interrupt) => break WaitSetRunResult::Interrupt,
+                    Some(NonFatalFetchableSignal::Terminate) => {
+                        break WaitSetRunResult::TerminationRequest;
+                    }
+                    _ => continue,
+                },
+                other => break other,
+            }
+        };
         if let Some(e) = listener_error {
             return Err(PlumbingError::Wait(format!("listener failed: {e}")));
         }

@@ -22,6 +22,10 @@ fn scans_and_odometry_cross_between_processes_in_order() {
             .is_some(),
         "listener did not subscribe"
     );
+    // Stopped and resumed (SIGCONT interrupts its wait), it keeps running.
+    listener.signal(libc::SIGSTOP);
+    std::thread::sleep(Duration::from_millis(200));
+    listener.signal(libc::SIGCONT);
 
     let count = 40;
     let mut talker_cmd = Command::new(TALKER);

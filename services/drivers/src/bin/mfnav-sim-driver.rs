@@ -105,7 +105,7 @@ impl Outputs {
             SimStatus::Collision => WorldState::Collision,
             SimStatus::LeftMap => WorldState::LeftMap,
         };
-        self.truth.publish_with(|m| {
+        let truth_seq = self.truth.publish_with(|m| {
             m.header.stamp_ns = tick.stamp_ns;
             m.pose = pose_to_msg(tick.truth);
             m.linear = velocity.linear;
@@ -113,9 +113,9 @@ impl Outputs {
             m.world_state = state as u32;
         })?;
         if !self.publish_scans {
-            // A third-party LIDAR driver numbers the scans; answers are
-            // matched against its numbers.
-            return Ok(self.scan.next_seq());
+            // A third-party LIDAR driver publishes one scan per tick, after
+            // the tick's odometry, numbered like the ground truth of the tick.
+            return Ok(truth_seq);
         }
         let mut fill_error = None;
         let seq = self.scan.publish_with(|m| {
