@@ -31,12 +31,6 @@ def run(procs, ns, extra_sim, python_argv, python_subscribes):
     return code, {j["seq"]: j for j in echo.json_lines()}, py
 
 
-@pytest.mark.xfail(
-    strict=False,
-    reason="mfnav-sim-driver --no-scan waits for the answer to scan `scan.next_seq()`, which "
-    "stays 0 when it publishes no scans, so tick 1 is never taken as answered; "
-    "it should await the tick's number (the third-party scan's seq). Passes once fixed.",
-)
 def test_stack_runs_on_scans_from_the_python_publisher(procs, tmp_path):
     log = tmp_path / "scans.bin"
     code, live, rec = run(procs, unique_namespace("scan-rec"), [],
