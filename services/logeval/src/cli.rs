@@ -195,7 +195,7 @@ impl From<&RelationStats> for Score {
 pub struct Timing {
     /// Scans replayed.
     pub scans: usize,
-    /// LIDAR (filter) updates.
+    /// Filter updates: LIDAR updates, or motion updates when there were none.
     pub updates: u64,
     /// Estimator CPU time, seconds.
     pub cpu_s: f64,

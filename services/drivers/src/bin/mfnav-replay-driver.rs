@@ -19,6 +19,11 @@
 //!   `scan_seq` is the scan's wire sequence number before sending the next;
 //!   no answer within `--answer-timeout-ms` is an error.
 //!
+//! The bag container is read by `mfnav-logs`' own reader. The maintained
+//! crate, `rosbag` 0.6.3, was checked and does not serve: it panics on
+//! truncated files and reports no offsets (details in `mfnav_logs`). The
+//! chunks are decompressed with `bzip2` and `lz4_flex`, gzip with `flate2`.
+//!
 //! The whole file is read and checked before the first message goes out: a
 //! truncated or corrupt file stops the driver (exit 1) with the readers'
 //! message, which names the byte offset (bags) or line and field (CARMEN).
