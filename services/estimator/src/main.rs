@@ -193,7 +193,9 @@ fn main() -> anyhow::Result<()> {
                                 m.odom_seq = last_odom_seq;
                                 m.flags = flags;
                             })?;
-                            if args.particles_every > 0 && cycles % args.particles_every == 0 {
+                            if args.particles_every > 0
+                                && cycles.is_multiple_of(args.particles_every)
+                            {
                                 particle_pub.publish_with(|m| {
                                     fill_particles(&estimator, scan.stamp_ns, m)
                                 })?;

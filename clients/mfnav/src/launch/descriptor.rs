@@ -247,14 +247,14 @@ pub fn validate(d: &Descriptor, base: &Path, bin_dir: &Path) -> Vec<String> {
                 bin_dir.display()
             ));
         }
-        if let Some(c) = &p.config {
-            if !base.join(c).is_file() {
-                problems.push(format!(
-                    "process {:?}: config {} does not exist",
-                    p.name,
-                    base.join(c).display()
-                ));
-            }
+        if let Some(c) = &p.config
+            && !base.join(c).is_file()
+        {
+            problems.push(format!(
+                "process {:?}: config {} does not exist",
+                p.name,
+                base.join(c).display()
+            ));
         }
         if p.restart.policy == RestartPolicy::OnFailure && p.ends_run {
             problems.push(format!(

@@ -486,10 +486,10 @@ pub fn run(args: UpArgs) -> anyhow::Result<ExitCode> {
                 }
                 std::thread::sleep(Duration::from_millis(5));
             };
-            if let Some(s) = status {
-                if !s.success() {
-                    tracing::warn!(process = %m.spec.name, "{} on shutdown", describe_exit(s));
-                }
+            if let Some(s) = status
+                && !s.success()
+            {
+                tracing::warn!(process = %m.spec.name, "{} on shutdown", describe_exit(s));
             }
         }
     }
