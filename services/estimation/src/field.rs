@@ -18,7 +18,7 @@
 
 use crate::params::{BeamCombination, LikelihoodParams};
 use mfnav_geom::{Pose2, Scan};
-use mfnav_world::{Cell, OccupancyGrid};
+use mfnav_world::OccupancyGrid;
 
 /// Precomputed likelihood field of one map.
 #[derive(Debug, Clone)]
@@ -331,86 +331,19 @@ unsafe fn sse2_quad(
     }
 }
 
-/// Exact Euclidean distance (metres) from every cell to the nearest occupied
-/// cell, saturated at `max_dist`: Felzenszwalb & Huttenlocher, "Distance
-/// Transforms of Sampled Functions" (2012), separable lower envelope of
-/// parabolas, first along columns then along rows.
+/// Distance (metres) from every cell to the nearest occupied cell, saturated
+/// at `max_dist`: the map's exact Euclidean distance transform
+/// ([`OccupancyGrid::distance_field`], Felzenszwalb & Huttenlocher 2012),
+/// clamped as AMCL clamps its likelihood field.
 pub fn distance_transform(map: &OccupancyGrid, max_dist: f64) -> Vec<f32> {
-    let (w, h) = (map.width, map.height);
-    let big = 1e20f64;
-    let mut f: Vec<f64> = map
-        .cells
-        .iter()
-        .map(|c| if *c == Cell::Occupied { 0.0 } else { big })
-        .collect();
-    let n = w.max(h);
-    let mut buf_in = vec![0.0; n];
-    let mut buf_out = vec![0.0; n];
-    let mut v = vec![0usize; n];
-    let mut z = vec![0.0f64; n + 1];
-    // Columns.
-    for c in 0..w {
-        for r in 0..h {
-            buf_in[r] = f[r * w + c];
-        }
-        edt_1d(&buf_in[..h], &mut buf_out[..h], &mut v, &mut z);
-        for r in 0..h {
-            f[r * w + c] = buf_out[r];
-        }
-    }
-    // Rows.
-    for r in 0..h {
-        buf_in[..w].copy_from_slice(&f[r * w..(r + 1) * w]);
-        edt_1d(&buf_in[..w], &mut buf_out[..w], &mut v, &mut z);
-        f[r * w..(r + 1) * w].copy_from_slice(&buf_out[..w]);
-    }
-    f.iter()
-        .map(|d2| (d2.sqrt() * map.resolution).min(max_dist) as f32)
-        .collect()
-}
-
-/// One-dimensional squared distance transform of the sampled function `f`.
-fn edt_1d(f: &[f64], d: &mut [f64], v: &mut [usize], z: &mut [f64]) {
-    let n = f.len();
-    if n == 0 {
-        return;
-    }
-    let mut k = 0usize;
-    v[0] = 0;
-    z[0] = f64::NEG_INFINITY;
-    z[1] = f64::INFINITY;
-    for q in 1..n {
-        let fq = f[q] + (q * q) as f64;
-        let mut s;
-        loop {
-            let p = v[k];
-            s = (fq - (f[p] + (p * p) as f64)) / (2.0 * (q - p) as f64);
-            // z[0] is -inf, so this stops at k == 0 at the latest.
-            if s <= z[k] {
-                k -= 1;
-            } else {
-                break;
-            }
-        }
-        k += 1;
-        v[k] = q;
-        z[k] = s;
-        z[k + 1] = f64::INFINITY;
-    }
-    k = 0;
-    for (q, out) in d.iter_mut().enumerate() {
-        while z[k + 1] < q as f64 {
-            k += 1;
-        }
-        let p = v[k];
-        let dq = q as f64 - p as f64;
-        *out = dq * dq + f[p];
-    }
+    let max = max_dist as f32;
+    map.distance_field().into_iter().map(|d| d.min(max)).collect()
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use mfnav_world::Cell;
     use mfnav_geom::Point2;
 
     fn brute(map: &OccupancyGrid, max: f64) -> Vec<f32> {
