@@ -42,7 +42,7 @@ struct Args {
     #[arg(long)]
     waypoints: PathBuf,
     /// Initial pose `x,y,yaw` in the map frame.
-    #[arg(long, value_parser = parse_pose)]
+    #[arg(long)]
     start: Pose2,
     /// Seed of the trial (the filter's generator is derived from it).
     #[arg(long, default_value_t = 1)]
@@ -52,7 +52,7 @@ struct Args {
     feedback: Option<bool>,
     /// Resume from this pose `x,y,yaw` instead of `--start` (the launcher
     /// passes the last published pose when it restarts a crashed estimator).
-    #[arg(long, value_parser = parse_pose)]
+    #[arg(long)]
     resume_pose: Option<Pose2>,
     /// With `--resume-pose`: the waypoint index to continue at.
     #[arg(long, default_value_t = 0)]
@@ -60,19 +60,6 @@ struct Args {
     /// Publish the particle cloud every N scans (0: never).
     #[arg(long, default_value_t = 10)]
     particles_every: u64,
-}
-
-/// Parses `x,y,yaw`.
-pub fn parse_pose(s: &str) -> Result<Pose2, String> {
-    let v: Vec<f64> = s
-        .split(',')
-        .map(|p| p.trim().parse::<f64>())
-        .collect::<Result<_, _>>()
-        .map_err(|e| format!("{s:?} is not x,y,yaw: {e}"))?;
-    match v[..] {
-        [x, y, yaw] if v.iter().all(|c| c.is_finite()) => Ok(Pose2::new(x, y, yaw)),
-        _ => Err(format!("{s:?} is not three finite numbers x,y,yaw")),
-    }
 }
 
 fn parse_on_off(s: &str) -> Result<bool, String> {
@@ -141,10 +128,9 @@ fn main() -> anyhow::Result<()> {
     let gnss_in = waits.input(gnss.listener(), None);
     let mut last_odom_seq = 0u64;
     let mut cycles = 0u64;
-    let mut failure: Option<anyhow::Error> = None;
 
-    let exit = waits.run(|event| {
-        let result: anyhow::Result<()> = (|| {
+    let exit = waits
+        .try_run(|event| -> anyhow::Result<Control> {
             match event {
                 LoopEvent::Ready(i) if i == odom_in || i == scan_in => {
                     // Odometry first: everything up to the scan's time is queued.
@@ -217,19 +203,9 @@ fn main() -> anyhow::Result<()> {
                 }
                 _ => {}
             }
-            Ok(())
-        })();
-        match result {
-            Ok(()) => Control::Continue,
-            Err(e) => {
-                failure = Some(e);
-                Control::Stop
-            }
-        }
-    })?;
-    if let Some(e) = failure {
-        return Err(e.context("estimator cycle failed"));
-    }
+            Ok(Control::Continue)
+        })
+        .context("estimator cycle failed")?;
     let c = estimator.counters();
     tracing::info!(
         ?exit,

@@ -135,15 +135,8 @@ pub enum CliError {
 
 /// Parses a start pose `X,Y,YAW`.
 pub fn parse_start(s: &str) -> Result<Pose2, CliError> {
-    let v: Vec<f64> = s
-        .split(',')
-        .map(|t| t.trim().parse::<f64>())
-        .collect::<Result<_, _>>()
-        .map_err(|e| CliError::Input(format!("--start {s}: {e}")))?;
-    match v[..] {
-        [x, y, yaw] => Ok(Pose2::new(x, y, yaw)),
-        _ => Err(CliError::Input(format!("--start {s}: expected X,Y,YAW"))),
-    }
+    s.parse::<Pose2>()
+        .map_err(|e| CliError::Input(format!("--start: {e}")))
 }
 
 /// The experiment `args` describe (the paper's course unless `--map` is given).

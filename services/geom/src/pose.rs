@@ -142,9 +142,48 @@ impl Pose2 {
     }
 }
 
+/// A pose could not be parsed from `x,y,yaw`.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ParsePoseError(String);
+
+impl std::fmt::Display for ParsePoseError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{:?} is not a pose: expected three finite numbers x,y,yaw", self.0)
+    }
+}
+
+impl std::error::Error for ParsePoseError {}
+
+impl std::str::FromStr for Pose2 {
+    type Err = ParsePoseError;
+
+    /// Parses `x,y,yaw` (metres, metres, radians; spaces allowed), as the
+    /// command lines take start poses.
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        let err = || ParsePoseError(s.to_string());
+        let v: Vec<f64> = s
+            .split(',')
+            .map(|p| p.trim().parse::<f64>())
+            .collect::<Result<_, _>>()
+            .map_err(|_| err())?;
+        match v[..] {
+            [x, y, yaw] if v.iter().all(|c| c.is_finite()) => Ok(Pose2::new(x, y, yaw)),
+            _ => Err(err()),
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn poses_parse_from_x_y_yaw() {
+        assert_eq!("1, -2.5,0.25".parse::<Pose2>(), Ok(Pose2::new(1.0, -2.5, 0.25)));
+        for bad in ["1,2", "1,2,3,4", "1,x,3", "1,2,nan", "1,inf,0", ""] {
+            assert!(bad.parse::<Pose2>().is_err(), "{bad:?} parsed");
+        }
+    }
 
     fn close(a: Pose2, b: Pose2) -> bool {
         (a.x - b.x).abs() < 1e-12

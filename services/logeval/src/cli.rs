@@ -93,7 +93,7 @@ pub struct EvalLogArgs {
     #[arg(long)]
     pub start_index: Option<usize>,
     /// Without `--corrected`: initial pose `x,y,yaw` in the map frame.
-    #[arg(long, value_parser = parse_pose)]
+    #[arg(long)]
     pub start: Option<Pose2>,
     /// Replay at most this many scans (default: to the end of the log).
     #[arg(long)]
@@ -140,18 +140,6 @@ pub struct EvalLogArgs {
     /// Write the generated waypoints here (YAML).
     #[arg(long)]
     pub waypoints_out: Option<PathBuf>,
-}
-
-fn parse_pose(s: &str) -> Result<Pose2, String> {
-    let v: Vec<f64> = s
-        .split(',')
-        .map(|p| p.trim().parse::<f64>())
-        .collect::<Result<_, _>>()
-        .map_err(|e| format!("{s:?} is not x,y,yaw: {e}"))?;
-    match v[..] {
-        [x, y, yaw] if v.iter().all(|c| c.is_finite()) => Ok(Pose2::new(x, y, yaw)),
-        _ => Err(format!("{s:?} is not three finite numbers x,y,yaw")),
-    }
 }
 
 #[derive(serde::Deserialize, Default)]

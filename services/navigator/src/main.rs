@@ -71,10 +71,9 @@ fn main() -> anyhow::Result<()> {
     let mut last_wps: Option<WaypointStates> = None;
     let mut stale_stops = 0u32;
     let mut stopped_on_deadline = false;
-    let mut failure: Option<anyhow::Error> = None;
 
-    let exit = waits.run(|event| {
-        let result: anyhow::Result<()> = (|| {
+    let exit = waits
+        .try_run(|event| -> anyhow::Result<Control> {
             match event {
                 LoopEvent::Ready(i) if i == scan_in => {
                     scans.drain(|m| last_scan = Some(scan_from_msg(m)))?;
@@ -122,19 +121,9 @@ fn main() -> anyhow::Result<()> {
                 }
                 _ => {}
             }
-            Ok(())
-        })();
-        match result {
-            Ok(()) => Control::Continue,
-            Err(e) => {
-                failure = Some(e);
-                Control::Stop
-            }
-        }
-    })?;
-    if let Some(e) = failure {
-        return Err(e.context("navigator cycle failed"));
-    }
+            Ok(Control::Continue)
+        })
+        .context("navigator cycle failed")?;
     tracing::info!(?exit, dropped_poses = poses.dropped(), "navigator stopping");
     Ok(())
 }

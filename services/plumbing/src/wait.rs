@@ -162,6 +162,25 @@ impl<'a> WaitLoop<'a> {
     }
 }
 
+impl<'a> WaitLoop<'a> {
+    /// Like [`WaitLoop::run`] for a callback that can fail: the first error
+    /// ends the loop and is returned.
+    pub fn try_run<E: From<PlumbingError>>(
+        &self,
+        mut on_event: impl FnMut(LoopEvent) -> Result<Control, E>,
+    ) -> Result<LoopExit, E> {
+        let mut failure = None;
+        let exit = self.run(|event| match on_event(event) {
+            Ok(control) => control,
+            Err(e) => {
+                failure = Some(e);
+                Control::Stop
+            }
+        })?;
+        failure.map_or(Ok(exit), Err)
+    }
+}
+
 fn progression(c: Control) -> CallbackProgression {
     match c {
         Control::Continue => CallbackProgression::Continue,

@@ -52,7 +52,7 @@ struct Args {
     #[arg(long)]
     map: PathBuf,
     /// Start pose `x,y,yaw` in the map frame.
-    #[arg(long, value_parser = parse_pose)]
+    #[arg(long)]
     start: Pose2,
     /// Seed of the trial (the simulator's generator is derived from it).
     #[arg(long, default_value_t = 1)]
@@ -72,18 +72,6 @@ struct Args {
     /// Do not publish scans (a third-party LIDAR driver publishes them).
     #[arg(long)]
     no_scan: bool,
-}
-
-fn parse_pose(s: &str) -> Result<Pose2, String> {
-    let v: Vec<f64> = s
-        .split(',')
-        .map(|p| p.trim().parse::<f64>())
-        .collect::<Result<_, _>>()
-        .map_err(|e| format!("{s:?} is not x,y,yaw: {e}"))?;
-    match v[..] {
-        [x, y, yaw] if v.iter().all(|c| c.is_finite()) => Ok(Pose2::new(x, y, yaw)),
-        _ => Err(format!("{s:?} is not three finite numbers x,y,yaw")),
-    }
 }
 
 struct Outputs {
