@@ -130,7 +130,6 @@ fn a_stopped_subscriber_does_not_slow_the_pipeline() {
     }
     sleep_until(at(11.0));
     let during_stop: Vec<Option<u64>> = victims.iter_mut().map(|v| last_seq(v.lines())).collect();
-    let pose_seq_at_resume = observed.lock().unwrap().poses.last().map(|p| p.0).unwrap();
     for v in &victims {
         v.signal(libc::SIGCONT);
     }
@@ -188,13 +187,9 @@ fn a_stopped_subscriber_does_not_slow_the_pipeline() {
     }
     drop(o);
 
-    // The stopped processes printed nothing while stopped.
-    //
-    // Resuming is checked with the Python subscribers
-    // (clients/python/tests/test_slow_subscriber.py): a Rust process built on
-    // `mfnav_plumbing::WaitLoop` currently ends its loop after SIGCONT,
-    // because Linux ends the pending epoll_wait with EINTR then and the
-    // iceoryx2 WaitSet reports that as an interrupt.
+    // The stopped processes printed nothing while stopped, and go on after
+    // SIGCONT (which interrupts their wait; only SIGINT/SIGTERM end it).
+    let after_resume: Vec<Option<u64>> = victims.iter_mut().map(|v| last_seq(v.lines())).collect();
     let status = driver.terminate(Duration::from_secs(10));
     eprintln!("sim driver: {status}");
     for i in 0..victims.len() {
@@ -206,6 +201,11 @@ fn a_stopped_subscriber_does_not_slow_the_pipeline() {
             during_stop[i], before_stop[i],
             "victim {i} printed while stopped"
         );
+        assert!(
+            after_resume[i] > during_stop[i],
+            "victim {i} did not continue after SIGCONT: {:?} -> {:?}",
+            during_stop[i],
+            after_resume[i]
+        );
     }
-    let _ = pose_seq_at_resume;
 }
