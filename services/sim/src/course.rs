@@ -18,6 +18,19 @@
 //!   `end_clearance` beyond the final waypoint. A closed course (last
 //!   waypoint = start) turns into the first corridor instead.
 //!
+//! - Optional corridor features ([`CourseParams::features`], on for the
+//!   paper's course, see [`CorridorFeatures`]): door recesses, shallow
+//!   rectangular pockets in the walls, placed along every straight run at a
+//!   seeded random pitch, alternating between the two sides. Featureless
+//!   straight walls carry no information along the corridor, so a map-based
+//!   localiser drifts with the odometry scale error there; the recess edges
+//!   give it something to lock onto. Recesses keep `waypoint_clearance` along
+//!   the wall from every waypoint (and from the start), so each waypoint
+//!   still sees a straight wall at `d` (and the far wall as above), and they
+//!   are dropped where their wall would come closer than `wall_thickness` to
+//!   another corridor. They only add free space, so no corridor gets
+//!   narrower; the same parameters and seed give the same map.
+//!
 //! Cells whose centre is inside a corridor rectangle are free, cells within
 //! `wall_thickness` of free space are occupied, the rest unknown. The grid
 //! origin is shifted (by less than a cell) so that as many walls as possible
@@ -41,6 +54,9 @@ pub struct CourseParams {
     pub end_clearance: f64,
     /// Thickness of the occupied walls, metres.
     pub wall_thickness: f64,
+    /// Door recesses in the walls (`None`: perfectly straight walls). Off in
+    /// [`CourseParams::default`], on in [`CourseParams::paper`].
+    pub features: Option<CorridorFeatures>,
 }
 
 impl Default for CourseParams {
@@ -52,7 +68,69 @@ impl Default for CourseParams {
             start_clearance: 1.5,
             end_clearance: 3.0,
             wall_thickness: 0.3,
+            features: None,
         }
+    }
+}
+
+impl CourseParams {
+    /// The parameters of the shipped paper course (`deploy/worlds/fmt-course`):
+    /// the defaults plus the default [`CorridorFeatures`].
+    pub fn paper() -> Self {
+        Self {
+            features: Some(CorridorFeatures::default()),
+            ..Self::default()
+        }
+    }
+}
+
+/// Door recesses along the corridor walls (see the module documentation).
+/// Every dimension is drawn uniformly from its `[min, max]` range with a
+/// generator seeded by `seed`, then rounded to the grid resolution.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CorridorFeatures {
+    /// Seed of the placement; the same seed gives the same map.
+    pub seed: u64,
+    /// Width of a recess along the wall, metres (a door: 0.9-1.0).
+    pub recess_width: [f64; 2],
+    /// Depth of a recess into the wall, metres.
+    pub recess_depth: [f64; 2],
+    /// Distance from the start of one recess to the start of the next along
+    /// a run (the sides alternate, so each side has one every two pitches).
+    pub recess_pitch: [f64; 2],
+    /// Minimum distance along the wall between a recess and any waypoint
+    /// (or the start), metres: the wall measurement needs a straight wall.
+    pub waypoint_clearance: f64,
+}
+
+impl Default for CorridorFeatures {
+    fn default() -> Self {
+        Self {
+            seed: 2010,
+            recess_width: [0.9, 1.0],
+            recess_depth: [0.2, 0.3],
+            recess_pitch: [3.0, 5.0],
+            waypoint_clearance: 2.5,
+        }
+    }
+}
+
+/// SplitMix64: a tiny deterministic generator (no dependency, stable across
+/// platforms and crate versions, which the saved worlds need).
+struct SplitMix(u64);
+
+impl SplitMix {
+    fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+    /// Uniform in `[lo, hi]`.
+    fn uniform(&mut self, [lo, hi]: [f64; 2]) -> f64 {
+        let t = (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64;
+        lo + (hi - lo) * t
     }
 }
 
@@ -104,12 +182,12 @@ pub const PAPER_WAYPOINTS: [(f64, f64); 10] = [
     (-21.59, 67.53),
 ];
 
-/// The paper's course with the default parameters: start at the origin
+/// The paper's course with [`CourseParams::paper`]: start at the origin
 /// facing +y, the ten waypoints of Table 1, 2.5 m corridors (2.0 m between
-/// opposite turns), 0.05 m cells.
+/// opposite turns), door recesses, 0.05 m cells.
 pub fn paper_course() -> (OccupancyGrid, WaypointList, Pose2) {
-    let c = paper_course_with(CourseParams::default())
-        .expect("the default parameters build the paper's course");
+    let c = paper_course_with(CourseParams::paper())
+        .expect("the paper parameters build the paper's course");
     (c.grid, c.waypoints, c.start)
 }
 
@@ -154,6 +232,22 @@ impl Rect {
         let s = v.dot(self.u);
         let n = v.dot(self.u.perp());
         s >= -self.back && s <= self.len + self.front && n >= -self.right && n <= self.left
+    }
+    /// Bounds `[min_s, max_s, min_t, max_t]` in the frame of the unit
+    /// vector `e` (s along `e`, t along its normal), for rectangles aligned
+    /// with `e` or its normal.
+    fn bounds_in(&self, e: Point2) -> [f64; 4] {
+        let mut b = [
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        ];
+        for c in self.corners() {
+            let (s, t) = (c.dot(e), c.dot(e.perp()));
+            b = [b[0].min(s), b[1].max(s), b[2].min(t), b[3].max(t)];
+        }
+        b
     }
     fn corners(&self) -> [Point2; 4] {
         let n = self.u.perp();
@@ -203,6 +297,27 @@ pub fn build_course(
             p.corridor_width,
             "must be at least twice the wall distance",
         );
+    }
+    if let Some(f) = p.features {
+        for (name, [lo, hi]) in [
+            ("recess_width", f.recess_width),
+            ("recess_depth", f.recess_depth),
+            ("recess_pitch", f.recess_pitch),
+        ] {
+            if !(lo.is_finite() && hi.is_finite() && lo > 0.0 && lo <= hi) {
+                return bad(name, lo, "needs 0 < min <= max");
+            }
+        }
+        if f.recess_pitch[0] < f.recess_width[1] {
+            return bad(
+                "recess_pitch",
+                f.recess_pitch[0],
+                "must be at least the largest recess width",
+            );
+        }
+        if !(f.waypoint_clearance.is_finite() && f.waypoint_clearance >= 0.0) {
+            return bad("waypoint_clearance", f.waypoint_clearance, "must be >= 0");
+        }
     }
     for (name, v) in [
         ("start_clearance", p.start_clearance),
@@ -297,7 +412,11 @@ pub fn build_course(
             }
         })
         .collect();
-    let grid = rasterize(&rects, p);
+    let recesses = match p.features {
+        Some(f) => place_recesses(&pts, &dirs, &turns, &rects, p, f),
+        None => Vec::new(),
+    };
+    let grid = rasterize(&rects, &recesses, p);
     let wps = waypoints
         .iter()
         .enumerate()
@@ -322,6 +441,95 @@ pub fn build_course(
     })
 }
 
+/// Door recesses along every straight run (see [`CorridorFeatures`]).
+/// A run goes from one turn (or open end) to the next; its segments share
+/// the corridor sides. Recess positions are multiples of the resolution from
+/// the run's first point and depths multiples of it, so recess walls fall on
+/// the same cell boundaries as the corridor walls they are cut into.
+fn place_recesses(
+    pts: &[Point2],
+    dirs: &[Point2],
+    turns: &[Option<i8>],
+    rects: &[Rect],
+    p: CourseParams,
+    f: CorridorFeatures,
+) -> Vec<Rect> {
+    let nseg = dirs.len();
+    let res = p.resolution;
+    let q = |v: f64| (v / res).round() * res;
+    let mut rng = SplitMix(f.seed);
+    // Run boundaries: the ends of the point list and every turn.
+    let mut bounds: Vec<usize> = (1..nseg).filter(|&i| turns[i].is_some()).collect();
+    bounds.insert(0, 0);
+    bounds.push(nseg);
+    // Frame for the overlap test: every rectangle is aligned with it.
+    let e = dirs[0];
+    let grow = |b: [f64; 4], m: f64| [b[0] - m, b[1] + m, b[2] - m, b[3] + m];
+    let overlaps =
+        |a: [f64; 4], b: [f64; 4]| a[0] < b[1] && b[0] < a[1] && a[2] < b[3] && b[2] < a[3];
+    let mut out: Vec<(usize, Rect)> = Vec::new();
+    let mut left_side = true;
+    for (run, w) in bounds.windows(2).enumerate() {
+        let (a, b) = (w[0], w[1]);
+        let (o, u) = (pts[a], dirs[a]);
+        let len = o.distance(pts[b]);
+        // Every point of the run (waypoints and the start) along the run.
+        let stops: Vec<f64> = (a..=b).map(|k| (pts[k] - o).dot(u)).collect();
+        let (side_l, side_r) = (rects[a].left, rects[a].right);
+        let c = f.waypoint_clearance;
+        for gap in stops.windows(2) {
+            let (lo, hi) = (gap[0] + c, gap[1] - c);
+            let mut s0 = lo + rng.uniform([0.0, f.recess_pitch[1] - f.recess_pitch[0]]);
+            loop {
+                let width = q(rng.uniform(f.recess_width)).max(res);
+                let depth = q(rng.uniform(f.recess_depth)).max(res);
+                let start = (s0 / res).ceil() * res;
+                if start + width > hi.min(len) + 1e-9 {
+                    break;
+                }
+                // Overlaps the corridor by a cell so no sliver of wall stays.
+                let r = if left_side {
+                    Rect {
+                        a: o + u.scale(start),
+                        u,
+                        len: width,
+                        back: 0.0,
+                        front: 0.0,
+                        left: side_l + depth,
+                        right: -(side_l - res),
+                    }
+                } else {
+                    Rect {
+                        a: o + u.scale(start),
+                        u,
+                        len: width,
+                        back: 0.0,
+                        front: 0.0,
+                        left: -(side_r - res),
+                        right: side_r + depth,
+                    }
+                };
+                // Its wall must stay clear of every other corridor and
+                // every recess of another run.
+                let rb = grow(r.bounds_in(e), p.wall_thickness + res);
+                let clash = rects
+                    .iter()
+                    .enumerate()
+                    .filter(|&(i, _)| i < a || i >= b)
+                    .map(|(_, x)| x)
+                    .chain(out.iter().filter(|(k, _)| *k != run).map(|(_, x)| x))
+                    .any(|x| overlaps(rb, x.bounds_in(e)));
+                if !clash {
+                    out.push((run, r));
+                    left_side = !left_side;
+                }
+                s0 = start + rng.uniform(f.recess_pitch);
+            }
+        }
+    }
+    out.into_iter().map(|(_, r)| r).collect()
+}
+
 /// Offset in `[0, res)` of the cell boundaries that puts as many of the
 /// coordinates `vals` as possible on a boundary (the smallest largest miss).
 fn best_offset(vals: &[f64], res: f64) -> f64 {
@@ -342,13 +550,22 @@ fn best_offset(vals: &[f64], res: f64) -> f64 {
     best.1
 }
 
-fn rasterize(rects: &[Rect], p: CourseParams) -> OccupancyGrid {
+/// Free: inside a corridor or a recess. The cell boundaries are placed for
+/// the corridor walls only (recess walls are on the same boundaries by
+/// construction, see [`place_recesses`]).
+fn rasterize(rects: &[Rect], recesses: &[Rect], p: CourseParams) -> OccupancyGrid {
     let res = p.resolution;
+    let corners: Vec<Point2> = rects.iter().flat_map(|r| r.corners()).collect();
+    let (ox, oy) = (
+        best_offset(&corners.iter().map(|c| c.x).collect::<Vec<_>>(), res),
+        best_offset(&corners.iter().map(|c| c.y).collect::<Vec<_>>(), res),
+    );
+    let all: Vec<Rect> = rects.iter().chain(recesses).copied().collect();
+    let rects = &all[..];
     let corners: Vec<Point2> = rects.iter().flat_map(|r| r.corners()).collect();
     let xs: Vec<f64> = corners.iter().map(|c| c.x).collect();
     let ys: Vec<f64> = corners.iter().map(|c| c.y).collect();
     let margin = p.wall_thickness + 2.0 * res;
-    let (ox, oy) = (best_offset(&xs, res), best_offset(&ys, res));
     let min_x = xs.iter().copied().fold(f64::INFINITY, f64::min) - margin;
     let min_y = ys.iter().copied().fold(f64::INFINITY, f64::min) - margin;
     let max_x = xs.iter().copied().fold(f64::NEG_INFINITY, f64::max) + margin;
@@ -423,6 +640,78 @@ mod tests {
         );
         assert!((c.start.yaw - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
         assert!(c.grid.is_free(Point2::new(0.0, 0.0)));
+    }
+
+    /// The recesses of a course: free cells of the featured map that are not
+    /// free without features.
+    fn recess_cells(p: CourseParams) -> (Course, Vec<Point2>) {
+        let plain = paper_course_with(CourseParams {
+            features: None,
+            ..p
+        })
+        .unwrap();
+        let c = paper_course_with(p).unwrap();
+        let mut extra = Vec::new();
+        for r in 0..c.grid.height {
+            for col in 0..c.grid.width {
+                let q = c.grid.cell_center(col, r);
+                if c.grid.is_free(q) && !plain.grid.is_free(q) {
+                    extra.push(q);
+                }
+            }
+        }
+        (c, extra)
+    }
+
+    #[test]
+    fn recesses_are_seeded_and_keep_clear_of_the_waypoints() {
+        let p = CourseParams::paper();
+        let (c, extra) = recess_cells(p);
+        assert!(extra.len() > 1000, "only {} recess cells", extra.len());
+        // Deterministic: the same seed, the same map; another seed, another.
+        assert_eq!(paper_course_with(p).unwrap(), c);
+        let mut other = p;
+        other.features.as_mut().unwrap().seed += 1;
+        assert_ne!(paper_course_with(other).unwrap().grid, c.grid);
+        // The waypoints and the start pose do not change.
+        let plain = paper_course_with(CourseParams::default()).unwrap();
+        assert_eq!(plain.waypoints, c.waypoints);
+        assert_eq!(plain.start, c.start);
+        // Every recess cell is at least the clearance along the corridor
+        // (and so in Euclidean distance) from every waypoint and the start.
+        let clear = p.features.unwrap().waypoint_clearance;
+        for w in c.waypoints.waypoints.iter().map(|w| w.position) {
+            let min = extra
+                .iter()
+                .map(|q| q.distance(w))
+                .fold(f64::INFINITY, f64::min);
+            assert!(min >= clear - p.resolution, "{w:?}: {min}");
+        }
+        // Recesses are 0.2-0.3 m deep: no free cell farther than that
+        // (plus half a cell) from the featureless corridors.
+        for q in &extra {
+            let near = (-7..=7).any(|i| {
+                (-7..=7).any(|j| {
+                    let v = Point2::new(i as f64, j as f64).scale(p.resolution);
+                    v.norm() <= 0.3 + 0.5 * p.resolution && plain.grid.is_free(*q + v)
+                })
+            });
+            assert!(near, "recess cell {q:?} too deep");
+        }
+    }
+
+    #[test]
+    fn features_are_off_by_default_and_validated() {
+        assert_eq!(CourseParams::default().features, None);
+        // The test loop builds with features too (its runs are short: at
+        // most one recess fits between two corners).
+        assert!(test_loop_course(CourseParams::paper()).is_ok());
+        let mut bad = CourseParams::paper();
+        bad.features.as_mut().unwrap().recess_width = [1.0, 0.9];
+        assert!(paper_course_with(bad).is_err());
+        let mut bad = CourseParams::paper();
+        bad.features.as_mut().unwrap().recess_pitch = [0.5, 5.0];
+        assert!(paper_course_with(bad).is_err());
     }
 
     #[test]

@@ -4,7 +4,7 @@
 
 use mfnav_geom::{Point2, Pose2};
 use mfnav_sim::RobotParams;
-use mfnav_sim::course::{CourseParams, paper_course, test_loop_course};
+use mfnav_sim::course::{CourseParams, paper_course, paper_course_with, test_loop_course};
 use mfnav_world::{
     Constraint, OccupancyGrid, WaypointList, infer_constraint, load_map, load_waypoints,
 };
@@ -115,4 +115,23 @@ fn shipped_worlds_are_what_the_generator_makes() {
         "rerun mfnav-course-gen for deploy/worlds/test-loop"
     );
     assert_eq!(w, c.waypoints);
+}
+
+#[test]
+fn the_shipped_fmt_course_has_door_recesses() {
+    let (g, _) = world("fmt-course");
+    let plain = paper_course_with(CourseParams::default()).unwrap().grid;
+    let free = |g: &OccupancyGrid| {
+        g.cells
+            .iter()
+            .filter(|&&c| c == mfnav_world::Cell::Free)
+            .count()
+    };
+    // At 0.05 m a 0.9-1.0 m x 0.2-0.3 m recess is at least 18 x 4 cells.
+    assert!(
+        free(&g) >= free(&plain) + 10 * 18 * 4,
+        "{} free cells, {} without features",
+        free(&g),
+        free(&plain)
+    );
 }
