@@ -170,25 +170,103 @@ fn echo<M: Render>(stack: &Stack, args: &EchoArgs) -> anyhow::Result<()> {
     failure.map_or(Ok(()), Err)
 }
 
+fn parse_topic(name: &str) -> anyhow::Result<Topic> {
+    match Topic::parse(name) {
+        Some(t) => Ok(t),
+        None => bail!(
+            "unknown topic {name:?}; topics are: {}",
+            Topic::ALL.map(|t| t.as_str()).join(", ")
+        ),
+    }
+}
+
+/// Calls `$f::<MessageType>($($arg),*)` for the message type of `$topic`.
+macro_rules! with_topic_type {
+    ($topic:expr, $f:ident, $($arg:expr),*) => {
+        match $topic {
+            Topic::Scan => $f::<LaserScan>($($arg),*),
+            Topic::Odom => $f::<Odometry>($($arg),*),
+            Topic::Gnss => $f::<GnssFix>($($arg),*),
+            Topic::Pose => $f::<PoseEstimate>($($arg),*),
+            Topic::Waypoints => $f::<WaypointStates>($($arg),*),
+            Topic::Particles => $f::<ParticleCloud>($($arg),*),
+            Topic::CmdVel => $f::<VelocityCommand>($($arg),*),
+            Topic::NavStatus => $f::<NavStatus>($($arg),*),
+            Topic::GroundTruth => $f::<GroundTruth>($($arg),*),
+        }
+    };
+}
+
 /// Runs `mfnav echo`.
 pub fn run(args: EchoArgs) -> anyhow::Result<()> {
-    let Some(topic) = Topic::parse(&args.topic) else {
-        bail!(
-            "unknown topic {:?}; topics are: {}",
-            args.topic,
-            Topic::ALL.map(|t| t.as_str()).join(", ")
-        );
-    };
+    let topic = parse_topic(&args.topic)?;
     let stack = Stack::open(&args.namespace, "mfnav-echo")?;
-    match topic {
-        Topic::Scan => echo::<LaserScan>(&stack, &args),
-        Topic::Odom => echo::<Odometry>(&stack, &args),
-        Topic::Gnss => echo::<GnssFix>(&stack, &args),
-        Topic::Pose => echo::<PoseEstimate>(&stack, &args),
-        Topic::Waypoints => echo::<WaypointStates>(&stack, &args),
-        Topic::Particles => echo::<ParticleCloud>(&stack, &args),
-        Topic::CmdVel => echo::<VelocityCommand>(&stack, &args),
-        Topic::NavStatus => echo::<NavStatus>(&stack, &args),
-        Topic::GroundTruth => echo::<GroundTruth>(&stack, &args),
-    }
+    with_topic_type!(topic, echo, &stack, &args)
+}
+
+/// Arguments of `mfnav hz` (iceoryx2's own `iox2` tool lists services but
+/// has no rate command in 0.10).
+#[derive(clap::Args)]
+pub struct HzArgs {
+    /// Topic: scan, odom, gnss, pose, waypoints, particles, cmd_vel, nav_status, ground_truth.
+    topic: String,
+    /// Namespace of the stack.
+    #[arg(long, default_value = DEFAULT_NAMESPACE)]
+    namespace: String,
+    /// Seconds per report.
+    #[arg(long, default_value_t = 1.0)]
+    window: f64,
+    /// Stop after this many reports.
+    #[arg(long)]
+    count: Option<u64>,
+}
+
+fn hz<M: Message>(stack: &Stack, args: &HzArgs) -> anyhow::Result<()> {
+    let sub: Subscriber<M> = stack.subscriber::<M>()?;
+    let mut waits = WaitLoop::new();
+    let input = waits.input(sub.listener(), None);
+    let window = std::time::Duration::from_secs_f64(args.window.max(0.01));
+    let timer = waits.timer(window);
+    let (mut n, mut first_stamp, mut last_stamp) = (0u64, None::<u64>, 0u64);
+    let mut reports = 0u64;
+    let mut since = std::time::Instant::now();
+    waits.try_run(|event| -> anyhow::Result<Control> {
+        if event == LoopEvent::Ready(input) {
+            sub.drain(|m| {
+                n += 1;
+                let s = m.header().stamp_ns;
+                first_stamp.get_or_insert(s);
+                last_stamp = s;
+            })?;
+        }
+        if event != LoopEvent::Timer(timer) {
+            return Ok(Control::Continue);
+        }
+        let wall = since.elapsed().as_secs_f64();
+        let stamped = first_stamp
+            .filter(|_| n > 1)
+            .map(|f| (n - 1) as f64 / ((last_stamp.saturating_sub(f)) as f64 * 1e-9).max(1e-9));
+        println!(
+            "{}: {:.1} Hz wall, {} by stamps, {n} samples in {wall:.2} s, {} malformed dropped",
+            sub.service(),
+            n as f64 / wall,
+            stamped.map_or("-".to_string(), |r| format!("{r:.1} Hz")),
+            sub.dropped()
+        );
+        (n, first_stamp, since) = (0, None, std::time::Instant::now());
+        reports += 1;
+        Ok(if args.count.is_some_and(|c| reports >= c) {
+            Control::Stop
+        } else {
+            Control::Continue
+        })
+    })?;
+    Ok(())
+}
+
+/// Runs `mfnav hz`.
+pub fn run_hz(args: HzArgs) -> anyhow::Result<()> {
+    let topic = parse_topic(&args.topic)?;
+    let stack = Stack::open(&args.namespace, "mfnav-hz")?;
+    with_topic_type!(topic, hz, &stack, &args)
 }

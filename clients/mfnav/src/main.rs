@@ -3,6 +3,7 @@
 //! - `mfnav types [--json]`: the wire layout of every message (the contract
 //!   other-language clients are tested against).
 //! - `mfnav echo TOPIC`: print a topic's samples, typed, as text or JSON lines.
+//! - `mfnav hz TOPIC`: a topic's rate (iceoryx2 0.10's `iox2` has no rate command).
 //! - `mfnav up [DESCRIPTOR]`: start a whole stack and supervise it.
 //! - `mfnav experiment`: the paper's experiment, in-process, many trials.
 //! - `mfnav bench`: latency of the transports and of the pipeline.
@@ -31,6 +32,8 @@ enum Command {
     },
     /// Print the samples of a topic as they arrive.
     Echo(echo::EchoArgs),
+    /// Print a topic's rate.
+    Hz(echo::HzArgs),
     /// Start a whole stack from a deploy descriptor and supervise it.
     Up(launch::UpArgs),
     /// Reproduce the paper's experiment in-process: many trials, feedback on and off.
@@ -100,6 +103,7 @@ fn main() -> anyhow::Result<std::process::ExitCode> {
             Ok(std::process::ExitCode::SUCCESS)
         }
         Command::Echo(args) => echo::run(args).map(|()| std::process::ExitCode::SUCCESS),
+        Command::Hz(args) => echo::run_hz(args).map(|()| std::process::ExitCode::SUCCESS),
         Command::Up(args) => launch::run(args),
         Command::Experiment(args) => {
             mfnav_experiment::run_cli(&args, &mut std::io::stdout().lock())?;

@@ -47,11 +47,18 @@ impl Stack {
                 reason: format!("{e:?}"),
             })?;
         let cleanup = node.try_cleanup_dead_nodes();
-        if cleanup.cleanups > 0 || cleanup.failed_cleanups > 0 {
+        if cleanup.cleanups > 0 {
             tracing::info!(
-                removed = cleanup.cleanups,
-                failed = cleanup.failed_cleanups,
-                "cleaned the stale resources of dead iceoryx2 nodes"
+                nodes = cleanup.cleanups,
+                "removed the stale resources of dead iceoryx2 nodes"
+            );
+        }
+        if cleanup.failed_cleanups > 0 {
+            // Another process may be cleaning them up at the same moment, or
+            // they belong to another user; iceoryx2 retries on the next start.
+            tracing::debug!(
+                nodes = cleanup.failed_cleanups,
+                "could not remove the stale resources of some dead iceoryx2 nodes"
             );
         }
         Ok(Self {
