@@ -337,14 +337,17 @@ unsafe fn sse2_quad(
 /// clamped as AMCL clamps its likelihood field.
 pub fn distance_transform(map: &OccupancyGrid, max_dist: f64) -> Vec<f32> {
     let max = max_dist as f32;
-    map.distance_field().into_iter().map(|d| d.min(max)).collect()
+    map.distance_field()
+        .into_iter()
+        .map(|d| d.min(max))
+        .collect()
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use mfnav_world::Cell;
     use mfnav_geom::Point2;
+    use mfnav_world::Cell;
 
     fn brute(map: &OccupancyGrid, max: f64) -> Vec<f32> {
         let occ: Vec<(usize, usize)> = (0..map.height)

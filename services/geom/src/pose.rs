@@ -148,7 +148,11 @@ pub struct ParsePoseError(String);
 
 impl std::fmt::Display for ParsePoseError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "{:?} is not a pose: expected three finite numbers x,y,yaw", self.0)
+        write!(
+            f,
+            "{:?} is not a pose: expected three finite numbers x,y,yaw",
+            self.0
+        )
     }
 }
 
@@ -179,7 +183,10 @@ mod tests {
 
     #[test]
     fn poses_parse_from_x_y_yaw() {
-        assert_eq!("1, -2.5,0.25".parse::<Pose2>(), Ok(Pose2::new(1.0, -2.5, 0.25)));
+        assert_eq!(
+            "1, -2.5,0.25".parse::<Pose2>(),
+            Ok(Pose2::new(1.0, -2.5, 0.25))
+        );
         for bad in ["1,2", "1,2,3,4", "1,x,3", "1,2,nan", "1,inf,0", ""] {
             assert!(bad.parse::<Pose2>().is_err(), "{bad:?} parsed");
         }
