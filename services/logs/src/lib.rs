@@ -74,6 +74,7 @@ pub mod bag_log;
 pub mod carmen;
 mod events;
 pub mod mapping;
+pub mod raw;
 pub mod relations;
 pub mod rosmsg;
 

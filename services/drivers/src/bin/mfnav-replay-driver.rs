@@ -30,17 +30,14 @@
 //! At the end of the log the driver prints a summary line on stdout and
 //! exits 0.
 
-use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, bail};
 use clap::{Parser, ValueEnum};
 use ipc_types::{LaserScan, Odometry, PoseEstimate};
-use mfnav_geom::{OdomSample, Scan};
 use mfnav_logs::LogEvent;
-use mfnav_logs::bag_log::{BagReadOptions, read_bag};
-use mfnav_logs::carmen::{CarmenParams, read_carmen};
+use mfnav_logs::raw::{RawLog, load_raw_log};
 use mfnav_plumbing::bridge::{fill_odom_msg, fill_scan_msg};
 use mfnav_plumbing::{Control, LoopEvent, Stack, WaitLoop};
 
@@ -87,67 +84,9 @@ struct Args {
     wait_for_subscribers: usize,
 }
 
-/// Scans and odometry of a log, with what was skipped.
-struct Loaded {
-    scans: Vec<Scan>,
-    odom: Vec<OdomSample>,
-    skipped: BTreeMap<String, usize>,
-    odom_from_laser: bool,
-}
-
-fn is_bag(path: &Path) -> bool {
-    if path
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("bag"))
-    {
-        return true;
-    }
-    let mut magic = [0u8; 7];
-    std::fs::File::open(path)
-        .and_then(|mut f| std::io::Read::read_exact(&mut f, &mut magic))
-        .is_ok()
-        && &magic == b"#ROSBAG"
-}
-
-fn load(path: &Path) -> anyhow::Result<Loaded> {
-    if is_bag(path) {
-        let log = read_bag(path, &BagReadOptions::default())?;
-        Ok(Loaded {
-            scans: log.scans,
-            odom: log.odom,
-            skipped: log.skipped,
-            odom_from_laser: false,
-        })
-    } else {
-        let log = read_carmen(path, CarmenParams::default())?;
-        let odom_from_laser = log.odom.is_empty();
-        let odom = if odom_from_laser {
-            log.lasers
-                .iter()
-                .enumerate()
-                .map(|(i, l)| OdomSample {
-                    seq: i as u64,
-                    stamp_ns: l.scan.stamp_ns,
-                    pose: l.odom_pose,
-                    linear: 0.0,
-                    angular: 0.0,
-                })
-                .collect()
-        } else {
-            log.odom.iter().map(|o| o.sample).collect()
-        };
-        Ok(Loaded {
-            scans: log.lasers.into_iter().map(|l| l.scan).collect(),
-            odom,
-            skipped: log.skipped,
-            odom_from_laser,
-        })
-    }
-}
-
 /// The events to send: scans `start..start + count` and the odometry over
 /// their time span (from the last sample at or before the first scan).
-fn events(log: &Loaded, start: usize, count: Option<usize>) -> anyhow::Result<Vec<LogEvent<'_>>> {
+fn events(log: &RawLog, start: usize, count: Option<usize>) -> anyhow::Result<Vec<LogEvent<'_>>> {
     if start >= log.scans.len() {
         bail!(
             "--start-index {start} is past the log's {} scans",
@@ -174,7 +113,7 @@ fn main() -> anyhow::Result<()> {
         bail!("--speed {} must be a positive number", args.speed);
     }
     let t = Instant::now();
-    let log = load(&args.log).with_context(|| format!("reading {}", args.log.display()))?;
+    let log = load_raw_log(&args.log).with_context(|| format!("reading {}", args.log.display()))?;
     let events = events(&log, args.start_index, args.count)?;
     let scans_total = events
         .iter()

@@ -1,0 +1,124 @@
+//! Loading a raw robot log, whatever its container: scans and odometry in
+//! time order, with what was skipped. Shared by the replay driver process and
+//! the in-process evaluation (`mfnav eval-log`).
+
+use crate::bag::BagError;
+use crate::bag_log::{BagReadOptions, read_bag};
+use crate::carmen::{CarmenError, CarmenLog, CarmenParams, read_carmen};
+use mfnav_geom::{OdomSample, Scan};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// A log could not be read (the inner errors name the file and the byte
+/// offset or line).
+#[derive(Debug, thiserror::Error)]
+pub enum LoadError {
+    /// A ROS 1 bag failed to read.
+    #[error(transparent)]
+    Bag(#[from] BagError),
+    /// A CARMEN log failed to read.
+    #[error(transparent)]
+    Carmen(#[from] CarmenError),
+}
+
+/// Which container a log came in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum LogFormat {
+    /// ROS 1 bag.
+    Bag,
+    /// CARMEN text log (plain or gzip).
+    Carmen,
+}
+
+/// A raw log: scans and odometry in time order.
+#[derive(Debug, Clone)]
+pub struct RawLog {
+    /// The file.
+    pub path: PathBuf,
+    /// Its container.
+    pub format: LogFormat,
+    /// Laser scans, in the order they were recorded.
+    pub scans: Vec<Scan>,
+    /// Odometry samples, in time order. For a CARMEN log without `ODOM`
+    /// lines (the Radish `.clf` files) these are the laser lines' odometry
+    /// poses, one per scan at the scan's stamp.
+    pub odom: Vec<OdomSample>,
+    /// True when [`RawLog::odom`] was taken from the laser lines.
+    pub odom_from_laser: bool,
+    /// Messages not converted, counted by topic (bags) or message name (CARMEN).
+    pub skipped: BTreeMap<String, usize>,
+}
+
+impl RawLog {
+    /// Time from the first to the last scan, seconds.
+    pub fn duration_s(&self) -> f64 {
+        match (self.scans.first(), self.scans.last()) {
+            (Some(a), Some(b)) => b.stamp_ns.saturating_sub(a.stamp_ns) as f64 * 1e-9,
+            _ => 0.0,
+        }
+    }
+}
+
+/// True when `path` names a ROS bag (by extension, else by the `#ROSBAG` magic).
+pub fn is_bag(path: &Path) -> bool {
+    if path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("bag"))
+    {
+        return true;
+    }
+    let mut magic = [0u8; 8];
+    std::fs::File::open(path)
+        .and_then(|mut f| std::io::Read::read_exact(&mut f, &mut magic))
+        .is_ok()
+        && magic.starts_with(b"#ROSBAG")
+}
+
+/// Reads a ROS 1 bag or a CARMEN log (`.clf`, `.log`, `.gz`).
+pub fn load_raw_log(path: impl AsRef<Path>) -> Result<RawLog, LoadError> {
+    let path = path.as_ref();
+    if is_bag(path) {
+        let log = read_bag(path, &BagReadOptions::default())?;
+        Ok(RawLog {
+            path: path.to_path_buf(),
+            format: LogFormat::Bag,
+            scans: log.scans,
+            odom: log.odom,
+            odom_from_laser: false,
+            skipped: log.skipped,
+        })
+    } else {
+        let log = read_carmen(path, CarmenParams::default())?;
+        Ok(carmen_to_raw(path, log))
+    }
+}
+
+/// A CARMEN log as a [`RawLog`] (odometry from the laser lines when the log
+/// has no `ODOM` lines).
+pub fn carmen_to_raw(path: &Path, log: CarmenLog) -> RawLog {
+    let odom_from_laser = log.odom.is_empty();
+    let odom = if odom_from_laser {
+        log.lasers
+            .iter()
+            .enumerate()
+            .map(|(i, l)| OdomSample {
+                seq: i as u64,
+                stamp_ns: l.scan.stamp_ns,
+                pose: l.odom_pose,
+                linear: 0.0,
+                angular: 0.0,
+            })
+            .collect()
+    } else {
+        log.odom.iter().map(|o| o.sample).collect()
+    };
+    RawLog {
+        path: path.to_path_buf(),
+        format: LogFormat::Carmen,
+        scans: log.lasers.into_iter().map(|l| l.scan).collect(),
+        odom,
+        odom_from_laser,
+        skipped: log.skipped,
+    }
+}
