@@ -13,21 +13,9 @@ pub fn repo() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
 }
 
-/// A binary of another workspace package, from the target directory this test runs from.
+/// A binary of another workspace package.
 pub fn bin(name: &str) -> PathBuf {
-    let exe = std::env::current_exe().expect("test executable path");
-    // target/debug/deps/<test> -> target/debug/<name>
-    let path = exe
-        .parent()
-        .and_then(|d| d.parent())
-        .expect("target dir")
-        .join(name);
-    assert!(
-        path.exists(),
-        "{} is missing: build it first (cargo build -p mfnav-estimator -p mfnav-navigator -p mfnav-drivers)",
-        path.display()
-    );
-    path
+    mfnav_plumbing::testing::workspace_binary(name)
 }
 
 pub const START: &str = "0,0,1.5707963267948966";

@@ -18,21 +18,9 @@ use ipc_types::PoseEstimate;
 use mfnav_plumbing::Stack;
 use mfnav_plumbing::testing::{Child, unique_namespace};
 
-/// A binary of another workspace package: target/<profile>/<name>.
+/// A binary of another workspace package.
 fn bin(name: &str) -> PathBuf {
-    let exe = std::env::current_exe().expect("test executable path");
-    // target/<profile>/deps/<test> -> target/<profile>/<name>
-    let path = exe
-        .parent()
-        .and_then(|d| d.parent())
-        .expect("target dir")
-        .join(name);
-    assert!(
-        path.exists(),
-        "{} is missing: build it first (cargo build -p mfnav-drivers -p mfnav-estimator)",
-        path.display()
-    );
-    path
+    mfnav_plumbing::testing::workspace_binary(name)
 }
 
 const START_INDEX: usize = 61;

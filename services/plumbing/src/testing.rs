@@ -24,6 +24,25 @@ pub fn unique_namespace(tag: &str) -> String {
     format!("t{}-{n}-{nanos}-{tag}", std::process::id())
 }
 
+/// A binary of another workspace package, from the target directory the
+/// running test executable lives in (`target/<profile>/deps/<test>` ->
+/// `target/<profile>/<name>`). A workspace test run builds every binary;
+/// otherwise the panic says what to build.
+pub fn workspace_binary(name: &str) -> std::path::PathBuf {
+    let exe = std::env::current_exe().expect("test executable path");
+    let path = exe
+        .parent()
+        .and_then(|d| d.parent())
+        .expect("target dir")
+        .join(name);
+    assert!(
+        path.exists(),
+        "{} is missing: build the workspace's binaries first (cargo build --workspace --bins)",
+        path.display()
+    );
+    path
+}
+
 /// A child process whose stdout lines arrive on a channel.
 pub struct Child {
     name: String,
