@@ -65,6 +65,16 @@ pub struct Tick {
     pub status: SimStatus,
 }
 
+/// One sensor event of [`Simulation::step`].
+#[derive(Debug, Clone, PartialEq)]
+pub enum SimEvent {
+    /// An odometry sample.
+    Odometry(OdomSample),
+    /// A scan at the end of a scan period, with the true pose; its `odom` is
+    /// empty (the period's samples were their own events).
+    Scan(Tick),
+}
+
 /// Why a simulation could not be built.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum SimError {
@@ -251,31 +261,52 @@ impl Simulation {
         scan
     }
 
-    /// Advances one scan period (`1 / lidar.scan_hz`) holding `cmd`: physics
-    /// runs in sub-steps that end at every odometry sample time
-    /// (`k / odom_hz`) and at the scan time; the odometry samples produced
-    /// in the period and the scan at its end are returned.
-    pub fn advance(&mut self, cmd: Twist) -> Tick {
-        self.scan_count += 1;
-        let end = period_ns(self.params.lidar.scan_hz, self.scan_count);
-        let mut odom = Vec::new();
-        loop {
-            let next_odom = period_ns(self.params.odom_hz, self.odom_count + 1);
-            if next_odom > end {
-                break;
-            }
+    /// Sim time of the next sensor event (an odometry sample or a scan), ns.
+    pub fn next_event_ns(&self) -> u64 {
+        period_ns(self.params.odom_hz, self.odom_count + 1)
+            .min(period_ns(self.params.lidar.scan_hz, self.scan_count + 1))
+    }
+
+    /// Advances to the next sensor event holding `cmd` and returns it: an
+    /// odometry sample (at `k / odom_hz`) or, at the end of a scan period
+    /// (`k / lidar.scan_hz`), the scan with the true pose. A realtime driver
+    /// publishes each event when the wall clock reaches its time.
+    pub fn step(&mut self, cmd: Twist) -> SimEvent {
+        let next_scan = period_ns(self.params.lidar.scan_hz, self.scan_count + 1);
+        let next_odom = period_ns(self.params.odom_hz, self.odom_count + 1);
+        if next_odom <= next_scan {
             self.physics_to(cmd, next_odom);
-            odom.push(self.odom_sample());
+            let sample = self.odom_sample();
             self.odom_count += 1;
+            return SimEvent::Odometry(sample);
         }
-        self.physics_to(cmd, end);
+        self.scan_count += 1;
+        self.physics_to(cmd, next_scan);
         let scan = self.scan_now();
-        Tick {
+        SimEvent::Scan(Tick {
             stamp_ns: self.clock_ns,
-            odom,
+            odom: Vec::new(),
             scan,
             truth: self.truth,
             status: self.status,
+        })
+    }
+
+    /// Advances one scan period (`1 / lidar.scan_hz`) holding `cmd`: physics
+    /// runs in sub-steps that end at every odometry sample time
+    /// (`k / odom_hz`) and at the scan time ([`Simulation::step`] until the
+    /// scan); the odometry samples produced in the period and the scan at its
+    /// end are returned.
+    pub fn advance(&mut self, cmd: Twist) -> Tick {
+        let mut odom = Vec::new();
+        loop {
+            match self.step(cmd) {
+                SimEvent::Odometry(sample) => odom.push(sample),
+                SimEvent::Scan(mut tick) => {
+                    tick.odom = odom;
+                    return tick;
+                }
+            }
         }
     }
 }

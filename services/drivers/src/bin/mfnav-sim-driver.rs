@@ -10,8 +10,9 @@
 //!   advances. No answer within `--answer-timeout-ms` is an error that names
 //!   the process that did not answer (no pose for the scan: the estimator;
 //!   a pose but no command: the navigator).
-//! - `realtime`: a wall-clock timer advances the world one scan period per
-//!   period, with the newest command.
+//! - `realtime`: a wall-clock timer publishes every sensor event when its
+//!   time comes (odometry at its rate, scans at theirs), moving the world
+//!   with the newest command.
 //!
 //! The run ends when the navigator reports `finished` (exit 0) or `failed`
 //! (exit 4), or the robot collides or leaves the map (exit 3).
@@ -22,10 +23,10 @@ use ipc_types::{
     GroundTruth, LaserScan, NavState, NavStatus, Odometry, PoseEstimate, VelocityCommand,
     WorldState,
 };
-use mfnav_geom::{Pose2, Twist};
+use mfnav_geom::{OdomSample, Pose2, Twist};
 use mfnav_plumbing::bridge::{fill_odom_msg, fill_scan_msg, pose_to_msg, twist_from_msg};
 use mfnav_plumbing::{Control, LoopEvent, Publisher, Stack, WaitLoop};
-use mfnav_sim::{SimStatus, Simulation, Tick};
+use mfnav_sim::{SimEvent, SimStatus, Simulation, Tick};
 use mfnav_trial::{StackConfig, load_toml};
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
@@ -86,8 +87,20 @@ impl Outputs {
     /// scan's sequence number on the wire (what answers refer to).
     fn publish(&self, tick: &Tick, velocity: Twist) -> anyhow::Result<u64> {
         for o in &tick.odom {
-            self.odom.publish_with(|m| fill_odom_msg(o, m))?;
+            self.publish_odom(o)?;
         }
+        self.publish_scan(tick, velocity)
+    }
+
+    /// Publishes one odometry sample.
+    fn publish_odom(&self, o: &OdomSample) -> anyhow::Result<()> {
+        self.odom.publish_with(|m| fill_odom_msg(o, m))?;
+        Ok(())
+    }
+
+    /// Publishes the end of a scan period: ground truth, then the scan.
+    /// Returns the scan's sequence number on the wire.
+    fn publish_scan(&self, tick: &Tick, velocity: Twist) -> anyhow::Result<u64> {
         let state = match tick.status {
             SimStatus::Running => WorldState::Running,
             SimStatus::Collision => WorldState::Collision,
@@ -145,122 +158,142 @@ fn main() -> anyhow::Result<std::process::ExitCode> {
     let poses = stack.subscriber::<PoseEstimate>()?;
     let status = stack.subscriber::<NavStatus>()?;
 
-    let period = Duration::from_secs_f64(1.0 / config.sim.lidar.scan_hz);
     let mut waits = WaitLoop::new();
     // A command wakes the loop; the lockstep branch then looks for the answer.
     waits.input(cmds.listener(), None);
     let status_in = waits.input(status.listener(), None);
     // Lockstep: a slow check for the answer timeout and for peers at start-up;
-    // realtime: the simulation clock.
-    let timer = waits.timer(match args.mode {
+    // realtime: the simulation clock, ticking at the grid of all sensor times.
+    waits.timer(match args.mode {
         Mode::Lockstep => Duration::from_millis(20),
-        Mode::Realtime => period,
+        Mode::Realtime => clock_tick(config.sim.odom_hz, config.sim.lidar.scan_hz),
     });
 
     let answer_timeout = Duration::from_millis(args.answer_timeout_ms);
-    let mut started = false;
+    let mut started: Option<Instant> = None;
     let mut waiting_since = Instant::now();
     let mut awaiting: Option<u64> = None;
     let mut last_pose_scan_seq: Option<u64> = None;
     let mut cmd = Twist::ZERO;
-    let mut result: anyhow::Result<u8> = Ok(0);
+    let mut code = 0u8;
     let time_limit_ns = (args.time_limit_s * 1e9) as u64;
 
-    let exit = waits.run(|event| {
-        let step: anyhow::Result<Option<u8>> = (|| {
-            // End of run as the navigator reports it.
-            if event == LoopEvent::Ready(status_in) {
-                let mut end = None;
-                status.drain(|m| match NavState::from_code(m.state) {
-                    Some(NavState::Finished) => end = Some(0),
-                    Some(NavState::Failed) => end = Some(4),
-                    _ => {}
-                })?;
-                if let Some(code) = end {
-                    tracing::info!(code, sim_time_s = sim.clock_ns() as f64 * 1e-9, "navigator ended the run");
-                    return Ok(Some(code));
-                }
+    let exit = waits.try_run(|event| -> anyhow::Result<Control> {
+        // End of run as the navigator reports it.
+        if event == LoopEvent::Ready(status_in) {
+            let mut end = None;
+            status.drain(|m| match NavState::from_code(m.state) {
+                Some(NavState::Finished) => end = Some(0),
+                Some(NavState::Failed) => end = Some(4),
+                _ => {}
+            })?;
+            if let Some(c) = end {
+                tracing::info!(code = c, sim_time_s = sim.clock_ns() as f64 * 1e-9, "navigator ended the run");
+                code = c;
+                return Ok(Control::Stop);
             }
-            if !started {
-                let peers_ready = outputs.odom.subscriber_count() >= args.wait_for_subscribers
-                    && (args.no_scan || outputs.scan.subscriber_count() >= args.wait_for_subscribers);
-                if !peers_ready {
-                    return Ok(None);
-                }
-                started = true;
+        }
+        let Some(t0) = started else {
+            let peers_ready = outputs.odom.subscriber_count() >= args.wait_for_subscribers
+                && (args.no_scan || outputs.scan.subscriber_count() >= args.wait_for_subscribers);
+            if peers_ready {
+                started = Some(Instant::now());
                 tracing::info!(mode = ?args.mode, "subscribers present: starting the world clock");
-            }
-            let advance = match args.mode {
-                Mode::Realtime => {
-                    cmds.drain(|m| cmd = twist_from_msg(m))?;
-                    event == LoopEvent::Timer(timer)
+                if args.mode == Mode::Lockstep {
+                    let tick = sim.advance(cmd);
+                    awaiting = Some(outputs.publish(&tick, sim.velocity())?);
+                    waiting_since = Instant::now();
                 }
-                Mode::Lockstep => {
-                    poses.drain(|m| last_pose_scan_seq = Some(m.scan_seq))?;
-                    match awaiting {
-                        None => true,
-                        Some(k) => {
-                            let mut answered = false;
-                            cmds.drain(|m| {
-                                if m.scan_seq == k {
-                                    cmd = twist_from_msg(m);
-                                    answered = true;
-                                }
-                            })?;
-                            if !answered && waiting_since.elapsed() > answer_timeout {
-                                let who = if last_pose_scan_seq == Some(k) {
-                                    "the navigator (a pose answered the scan, no cmd_vel answered the pose)"
-                                } else {
-                                    "the estimator (no pose answered the scan)"
-                                };
-                                bail!("scan {k} was not answered within {answer_timeout:?}: {who} did not answer");
+            }
+            return Ok(Control::Continue);
+        };
+        match args.mode {
+            Mode::Realtime => {
+                cmds.drain(|m| cmd = twist_from_msg(m))?;
+                // Every sensor event whose time has come, odometry at its own
+                // rate, scans at theirs.
+                let now_ns = t0.elapsed().as_nanos() as u64;
+                while sim.next_event_ns() <= now_ns {
+                    match sim.step(cmd) {
+                        SimEvent::Odometry(o) => outputs.publish_odom(&o)?,
+                        SimEvent::Scan(tick) => {
+                            outputs.publish_scan(&tick, sim.velocity())?;
+                            if let Some(c) = end_of_run(&tick, time_limit_ns) {
+                                code = c;
+                                return Ok(Control::Stop);
                             }
-                            answered
                         }
                     }
                 }
-            };
-            if !advance || event == LoopEvent::Ready(status_in) && args.mode == Mode::Realtime {
-                return Ok(None);
             }
-            let tick = sim.advance(cmd);
-            awaiting = Some(outputs.publish(&tick, sim.velocity())?);
-            waiting_since = Instant::now();
-            match tick.status {
-                SimStatus::Collision => {
-                    tracing::error!(truth = ?tick.truth, "the robot collided with an obstacle");
-                    return Ok(Some(3));
+            Mode::Lockstep => {
+                poses.drain(|m| last_pose_scan_seq = Some(m.scan_seq))?;
+                let k = awaiting.expect("the first tick was published at start");
+                let mut answered = false;
+                cmds.drain(|m| {
+                    if m.scan_seq == k {
+                        cmd = twist_from_msg(m);
+                        answered = true;
+                    }
+                })?;
+                if !answered {
+                    if waiting_since.elapsed() > answer_timeout {
+                        let who = if last_pose_scan_seq == Some(k) {
+                            "the navigator (a pose answered the scan, no cmd_vel answered the pose)"
+                        } else {
+                            "the estimator (no pose answered the scan)"
+                        };
+                        bail!("scan {k} was not answered within {answer_timeout:?}: {who} did not answer");
+                    }
+                    return Ok(Control::Continue);
                 }
-                SimStatus::LeftMap => {
-                    tracing::error!(truth = ?tick.truth, "the robot left the map");
-                    return Ok(Some(3));
+                let tick = sim.advance(cmd);
+                awaiting = Some(outputs.publish(&tick, sim.velocity())?);
+                waiting_since = Instant::now();
+                if let Some(c) = end_of_run(&tick, time_limit_ns) {
+                    code = c;
+                    return Ok(Control::Stop);
                 }
-                SimStatus::Running => {}
-            }
-            if time_limit_ns > 0 && tick.stamp_ns >= time_limit_ns {
-                tracing::error!("time limit of {} s reached", args.time_limit_s);
-                return Ok(Some(5));
-            }
-            Ok(None)
-        })();
-        match step {
-            Ok(None) => Control::Continue,
-            Ok(Some(code)) => {
-                result = Ok(code);
-                Control::Stop
-            }
-            Err(e) => {
-                result = Err(e);
-                Control::Stop
             }
         }
+        Ok(Control::Continue)
     })?;
-    let code = result?;
     tracing::info!(
         ?exit,
         code,
         sim_time_s = sim.clock_ns() as f64 * 1e-9,
         "sim driver stopping"
     );
-    Ok(std::process::ExitCode::from(code as u8))
+    Ok(std::process::ExitCode::from(code))
+}
+
+/// The exit code when `tick` ends the run: 3 for a collision or leaving the
+/// map, 5 for the time limit.
+fn end_of_run(tick: &Tick, time_limit_ns: u64) -> Option<u8> {
+    match tick.status {
+        SimStatus::Collision => {
+            tracing::error!(truth = ?tick.truth, "the robot collided with an obstacle");
+            Some(3)
+        }
+        SimStatus::LeftMap => {
+            tracing::error!(truth = ?tick.truth, "the robot left the map");
+            Some(3)
+        }
+        SimStatus::Running if time_limit_ns > 0 && tick.stamp_ns >= time_limit_ns => {
+            tracing::error!("time limit of {} s reached", time_limit_ns as f64 * 1e-9);
+            Some(5)
+        }
+        SimStatus::Running => None,
+    }
+}
+
+/// Realtime clock tick: the greatest common divisor of the odometry and scan
+/// periods (5 ms for 50 Hz and 40 Hz), so every sensor event is published on
+/// time; at least 1 ms.
+fn clock_tick(odom_hz: f64, scan_hz: f64) -> Duration {
+    fn gcd(a: u64, b: u64) -> u64 {
+        if b == 0 { a } else { gcd(b, a % b) }
+    }
+    let us = |hz: f64| (1e6 / hz).round() as u64;
+    Duration::from_micros(gcd(us(odom_hz), us(scan_hz)).max(1000))
 }
