@@ -429,9 +429,6 @@ pub fn run(args: UpArgs) -> anyhow::Result<ExitCode> {
                     return Control::Stop;
                 }
             }
-            if monitor.status.is_some_and(|s| s.state == NavState::Failed as u32) && outcome.is_none() {
-                // The driver ends the run on it; nothing to do here.
-            }
             if !args.quiet && last_progress.elapsed() >= Duration::from_secs(1) {
                 let dt = last_progress.elapsed().as_secs_f64();
                 let rate = (monitor.ticks - last_ticks) as f64 / dt;
