@@ -10,6 +10,30 @@ use crate::topics::Topic;
 use crate::validate::{ValidationError, check_count, check_finite, check_finite_all};
 use iceoryx2::prelude::ZeroCopySend;
 
+/// Declares a wire enumeration: `#[repr(u32)]` with explicit codes, and
+/// `from_code`, which decodes a code (an unknown one is `None`), generated
+/// from the one list of variants so the two can never disagree.
+macro_rules! wire_enum {
+    ($(#[$doc:meta])* pub enum $name:ident { $($(#[$meta:meta])* $variant:ident = $code:literal,)+ }) => {
+        $(#[$doc])*
+        #[repr(u32)]
+        #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+        pub enum $name {
+            $($(#[$meta])* $variant = $code,)+
+        }
+
+        impl $name {
+            /// Decodes a wire code.
+            pub fn from_code(code: u32) -> Option<Self> {
+                match code {
+                    $($code => Some(Self::$variant),)+
+                    _ => None,
+                }
+            }
+        }
+    };
+}
+
 /// Beam capacity of [`LaserScan`] (a Hokuyo UTM-30LX has 1081 beams).
 pub const MAX_BEAMS: usize = 2048;
 /// Waypoint capacity of [`WaypointStates`].
@@ -112,33 +136,19 @@ pub struct Odometry {
     pub twist_covariance: [f64; 4],
 }
 
-/// Quality of a GNSS fix, as in NMEA GGA.
-#[repr(u32)]
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum FixQuality {
-    /// No fix: the sample carries no position.
-    NoFix = 0,
-    /// Autonomous (single-point) fix.
-    Single = 1,
-    /// Differential (DGNSS / SBAS) fix.
-    Differential = 2,
-    /// RTK with fixed ambiguities.
-    RtkFixed = 4,
-    /// RTK with float ambiguities.
-    RtkFloat = 5,
-}
-
-impl FixQuality {
-    /// Decodes a wire code.
-    pub fn from_code(code: u32) -> Option<Self> {
-        Some(match code {
-            0 => Self::NoFix,
-            1 => Self::Single,
-            2 => Self::Differential,
-            4 => Self::RtkFixed,
-            5 => Self::RtkFloat,
-            _ => return None,
-        })
+wire_enum! {
+    /// Quality of a GNSS fix, as in NMEA GGA.
+    pub enum FixQuality {
+        /// No fix: the sample carries no position.
+        NoFix = 0,
+        /// Autonomous (single-point) fix.
+        Single = 1,
+        /// Differential (DGNSS / SBAS) fix.
+        Differential = 2,
+        /// RTK with fixed ambiguities.
+        RtkFixed = 4,
+        /// RTK with float ambiguities.
+        RtkFloat = 5,
     }
 }
 
@@ -204,54 +214,29 @@ impl PoseEstimate {
     }
 }
 
-/// Which geometric constraint a waypoint carries (paper, section 3.2.2).
-#[repr(u32)]
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum ConstraintKind {
-    /// No constraint: no measurement for this waypoint.
-    None = 0,
-    /// One straight wall at distance `d_x`.
-    OneWall = 1,
-    /// A corner: `d_x` and `d_y` from two walls.
-    Corner = 2,
-}
-
-impl ConstraintKind {
-    /// Decodes a wire code.
-    pub fn from_code(code: u32) -> Option<Self> {
-        Some(match code {
-            0 => Self::None,
-            1 => Self::OneWall,
-            2 => Self::Corner,
-            _ => return None,
-        })
+wire_enum! {
+    /// Which geometric constraint a waypoint carries (paper, section 3.2.2).
+    pub enum ConstraintKind {
+        /// No constraint: no measurement for this waypoint.
+        None = 0,
+        /// One straight wall at distance `d_x`.
+        OneWall = 1,
+        /// A corner: `d_x` and `d_y` from two walls.
+        Corner = 2,
     }
 }
 
-/// Progress of one waypoint.
-#[repr(u32)]
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum WaypointStatus {
-    /// Not reached yet, not active.
-    Pending = 0,
-    /// The waypoint the robot drives to.
-    Active = 1,
-    /// Reached (the robot came within the switch radius).
-    Reached = 2,
-    /// Given up and skipped (only when configured to skip).
-    Skipped = 3,
-}
-
-impl WaypointStatus {
-    /// Decodes a wire code.
-    pub fn from_code(code: u32) -> Option<Self> {
-        Some(match code {
-            0 => Self::Pending,
-            1 => Self::Active,
-            2 => Self::Reached,
-            3 => Self::Skipped,
-            _ => return None,
-        })
+wire_enum! {
+    /// Progress of one waypoint.
+    pub enum WaypointStatus {
+        /// Not reached yet, not active.
+        Pending = 0,
+        /// The waypoint the robot drives to.
+        Active = 1,
+        /// Reached (the robot came within the switch radius).
+        Reached = 2,
+        /// Given up and skipped (only when configured to skip).
+        Skipped = 3,
     }
 }
 
@@ -366,36 +351,21 @@ pub struct VelocityCommand {
     pub scan_seq: u64,
 }
 
-/// State of the navigator.
-#[repr(u32)]
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum NavState {
-    /// Waiting for input.
-    Idle = 0,
-    /// Driving towards the active waypoint.
-    Driving = 1,
-    /// Escaping a local minimum of the potential field.
-    Escaping = 2,
-    /// Stopped because pose or scan is stale or invalid, or an obstacle is too close.
-    Stopped = 3,
-    /// The last waypoint was reached.
-    Finished = 4,
-    /// Gave up: a waypoint stayed unreachable.
-    Failed = 5,
-}
-
-impl NavState {
-    /// Decodes a wire code.
-    pub fn from_code(code: u32) -> Option<Self> {
-        Some(match code {
-            0 => Self::Idle,
-            1 => Self::Driving,
-            2 => Self::Escaping,
-            3 => Self::Stopped,
-            4 => Self::Finished,
-            5 => Self::Failed,
-            _ => return None,
-        })
+wire_enum! {
+    /// State of the navigator.
+    pub enum NavState {
+        /// Waiting for input.
+        Idle = 0,
+        /// Driving towards the active waypoint.
+        Driving = 1,
+        /// Escaping a local minimum of the potential field.
+        Escaping = 2,
+        /// Stopped because pose or scan is stale or invalid, or an obstacle is too close.
+        Stopped = 3,
+        /// The last waypoint was reached.
+        Finished = 4,
+        /// Gave up: a waypoint stayed unreachable.
+        Failed = 5,
     }
 }
 
@@ -420,30 +390,17 @@ pub struct NavStatus {
     pub stale_stops: u32,
 }
 
-/// State of a simulated world, carried with the ground truth.
-#[repr(u32)]
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum WorldState {
-    /// The robot moves normally.
-    Running = 0,
-    /// The robot's footprint hit an obstacle; the run is over.
-    Collision = 1,
-    /// The robot left the map; the run is over.
-    LeftMap = 2,
-    /// Ground truth from a log (no simulated world).
-    Log = 3,
-}
-
-impl WorldState {
-    /// Decodes a wire code.
-    pub fn from_code(code: u32) -> Option<Self> {
-        Some(match code {
-            0 => Self::Running,
-            1 => Self::Collision,
-            2 => Self::LeftMap,
-            3 => Self::Log,
-            _ => return None,
-        })
+wire_enum! {
+    /// State of a simulated world, carried with the ground truth.
+    pub enum WorldState {
+        /// The robot moves normally.
+        Running = 0,
+        /// The robot's footprint hit an obstacle; the run is over.
+        Collision = 1,
+        /// The robot left the map; the run is over.
+        LeftMap = 2,
+        /// Ground truth from a log (no simulated world).
+        Log = 3,
     }
 }
 
