@@ -148,22 +148,10 @@ fn default_seed() -> u64 {
 /// A descriptor could not be read.
 #[derive(Debug, thiserror::Error)]
 pub enum DescriptorError {
-    /// Not readable.
-    #[error("{path}: cannot read: {source}")]
-    Read {
-        /// The file.
-        path: String,
-        /// The I/O error.
-        source: std::io::Error,
-    },
-    /// Malformed TOML, unknown key, bad value.
-    #[error("{path}: {message}")]
-    Parse {
-        /// The file.
-        path: String,
-        /// The parser's message.
-        message: String,
-    },
+    /// Not readable, malformed TOML, unknown key or bad value (the message
+    /// names the file, and the line and key where there is one).
+    #[error(transparent)]
+    File(#[from] mfnav_trial::ConfigError),
     /// Parsed but invalid.
     #[error("{path} is not a valid descriptor:\n  {}", problems.join("\n  "))]
     Invalid {
@@ -176,19 +164,7 @@ pub enum DescriptorError {
 
 /// Parses a descriptor file.
 pub fn load(path: &Path) -> Result<Descriptor, DescriptorError> {
-    let text = std::fs::read_to_string(path).map_err(|source| DescriptorError::Read {
-        path: path.display().to_string(),
-        source,
-    })?;
-    parse(&text, path)
-}
-
-/// Parses descriptor text (`path` only names it in errors).
-pub fn parse(text: &str, path: &Path) -> Result<Descriptor, DescriptorError> {
-    toml::from_str(text).map_err(|e| DescriptorError::Parse {
-        path: path.display().to_string(),
-        message: e.to_string(),
-    })
+    Ok(mfnav_trial::load_toml(path)?)
 }
 
 /// Where binaries are looked up.
@@ -381,6 +357,19 @@ pub fn start_order(d: &Descriptor) -> Vec<usize> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Writes `text` as `t.toml` in a fresh folder and loads it.
+    fn parse(text: &str, _: &Path) -> Result<Descriptor, DescriptorError> {
+        let dir = std::env::temp_dir().join(format!(
+            "mfnav-descriptor-test-{}-{:?}",
+            std::process::id(),
+            std::thread::current().id()
+        ));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("t.toml");
+        std::fs::write(&path, text).unwrap();
+        load(&path)
+    }
 
     fn sample() -> &'static str {
         r#"
