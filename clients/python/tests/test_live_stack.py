@@ -38,6 +38,10 @@ def test_python_subscriber_receives_the_poses_the_stack_published(procs):
     assert rust_last is not None and rust_last >= 100, f"too few poses from the stack: {rust_last}"
     py.wait_for_line(lambda l: l.startswith("{") and json.loads(l).get("seq") == rust_last
                      and json.loads(l).get("topic") == "pose", 10)
+    # The subscriber wakes for poses and waypoints separately: the last
+    # cycle's waypoints may be printed after its pose.
+    py.wait_for_line(lambda l: l.startswith("{") and json.loads(l).get("topic") == "waypoints"
+                     and json.loads(l).get("pose_seq") == rust_last, 10)
     py.terminate()
     echo.terminate()
 
