@@ -33,15 +33,23 @@ const START: Pose2 = Pose2 {
 /// The emulator, serving on a free TCP port or a pty; returns the process
 /// and the `tcp ADDR` / `pty PATH` it printed.
 fn emulator(ns: &str, serve: &[&str], faults: &[&str]) -> (ChildProcess, String) {
-    let mut cmd = Command::new(EMULATOR);
-    cmd.args(["--namespace", ns, "--map"])
-        .arg(map())
-        .args(serve);
+    let mut args: Vec<&str> = serve.to_vec();
     if !faults.is_empty() {
-        cmd.args(["--faults", &faults.join(","), "--fault-every-s", "2"])
-            // Longer than the driver's 500 ms stall timeout: reported.
-            .args(["--stall-s", "0.8"]);
+        args.extend(["--fault-every-s", "2"]);
+        // Longer than the driver's 500 ms stall timeout: reported.
+        args.extend(["--stall-s", "0.6"]);
     }
+    let faults = faults.join(",");
+    if !faults.is_empty() {
+        args.extend(["--faults", &faults]);
+    }
+    emulator_with(ns, &args)
+}
+
+/// The emulator with these arguments besides the namespace and the map.
+fn emulator_with(ns: &str, args: &[&str]) -> (ChildProcess, String) {
+    let mut cmd = Command::new(EMULATOR);
+    cmd.args(["--namespace", ns, "--map"]).arg(map()).args(args);
     let opts = SpawnOptions {
         capture_stdout: true,
         ..SpawnOptions::default()
@@ -212,7 +220,7 @@ fn pty_scans_are_the_simulated_world() {
 }
 
 /// Each fault (one every 2 s) shows in the driver's log, and the scans come
-/// back before the next fault.
+/// back within 1 s of it (a stall: of its start; it lasts 0.6 s).
 fn faults_reported_and_recovered(ns: &str, serve: &[&str], connect: &str, faults: &[(&str, &str)]) {
     let names: Vec<&str> = faults.iter().map(|f| f.0).collect();
     let (emu, at) = emulator(ns, serve, &names);
@@ -236,8 +244,8 @@ fn faults_reported_and_recovered(ns: &str, serve: &[&str], connect: &str, faults
     }
     seen.check(100);
     assert!(
-        seen.longest_gap() < Duration::from_secs(2),
-        "a fault was not recovered from before the next: {:?} without a scan\n{text}",
+        seen.longest_gap() < Duration::from_secs(1),
+        "a fault was not recovered from within 1 s: {:?} without a scan\n{text}",
         seen.longest_gap()
     );
     let &(last, _, _) = seen.scans.last().unwrap();
@@ -279,5 +287,86 @@ fn pty_faults_are_reported_and_recovered() {
             ("stall", "no complete response"),
             ("status", "answered status 52"),
         ],
+    );
+}
+
+/// The sensor's timer runs 5000 s ahead of the host and 100 ppm fast (a
+/// crystal's tolerance is tens of ppm): once the driver's clock filter has
+/// a 10 s baseline, every stamp is within 1 ms of the true time of the
+/// scan's first step, which the emulator writes down on the same
+/// (simulator's) clock. Without the drift estimate the error would pass
+/// 1 ms 10 s in; without the latency removed it would be about 19 ms.
+#[test]
+fn stamps_follow_the_sensor_clock_offset_and_drift() {
+    let ns = unique_namespace("urg-clock");
+    let truth_file = std::env::temp_dir().join(format!("{ns}-scan-times.txt"));
+    let truth_arg = truth_file.to_str().unwrap();
+    let (emu, addr) = emulator_with(
+        &ns,
+        &[
+            "--tcp",
+            "127.0.0.1:0",
+            "--clock-offset-ms",
+            "5000000",
+            "--clock-drift",
+            "1e-4",
+            "--scan-times",
+            truth_arg,
+        ],
+    );
+    let log = log_path(&ns);
+    let drv = driver(&ns, &["--tcp", &addr], &log);
+    let seen = play(&ns, Duration::from_secs(40));
+    let text = stop(drv, emu, &log);
+    seen.check(800);
+    let mut truths: Vec<u64> = std::fs::read_to_string(&truth_file)
+        .expect("the emulator wrote the scan times")
+        .lines()
+        .map(|l| l.parse().expect("one time per line"))
+        .collect();
+    let _ = std::fs::remove_file(&truth_file);
+    truths.sort_unstable();
+    let error_ms = |stamp: u64| {
+        let i = truths.partition_point(|&t| t < stamp);
+        let near = [i.checked_sub(1), Some(i)]
+            .into_iter()
+            .flatten()
+            .filter_map(|j| truths.get(j))
+            .map(|&t| stamp as f64 - t as f64)
+            .fold(
+                f64::INFINITY,
+                |a: f64, b: f64| if b.abs() < a.abs() { b } else { a },
+            );
+        near * 1e-6
+    };
+    let first = seen.scans[0].0;
+    let judged: Vec<f64> = seen
+        .scans
+        .iter()
+        .filter(|&&(at, _, _)| at - first > Duration::from_secs(15))
+        .map(|&(_, stamp, _)| error_ms(stamp))
+        .collect();
+    assert!(judged.len() > 400, "{} scans judged", judged.len());
+    let worst = judged.iter().map(|e| e.abs()).fold(0.0, f64::max);
+    let mean = judged.iter().sum::<f64>() / judged.len() as f64;
+    eprintln!(
+        "stamp error over {} scans: mean {mean:.3} ms, worst {worst:.3} ms",
+        judged.len()
+    );
+    assert!(
+        worst < 1.0,
+        "worst stamp error {worst:.3} ms (mean {mean:.3}):\n{text}"
+    );
+    // The drift the driver logs once calibrated (its timer against the
+    // host's), against the injected 100 ppm.
+    let drift: f64 = text
+        .split("drift_ppm=")
+        .nth(1)
+        .and_then(|rest| rest.split_whitespace().next())
+        .and_then(|v| v.parse().ok())
+        .unwrap_or_else(|| panic!("no calibrated sensor clock in the log:\n{text}"));
+    assert!(
+        (drift - 100.0).abs() < 10.0,
+        "drift {drift} ppm, injected 100:\n{text}"
     );
 }

@@ -140,7 +140,7 @@ fn wait_for(handle: &EmulatorHandle) -> Duration {
         Some(_) => Duration::from_millis(1),
         None => MAX_WAIT,
     }
-    .max(Duration::from_millis(1))
+    .max(Duration::from_micros(50))
 }
 
 /// Runs the emulator for one TCP client until it leaves, a fault drops it,
@@ -164,8 +164,11 @@ fn serve_tcp(mut stream: TcpStream, handle: &EmulatorHandle, stop: &AtomicBool) 
         if !out.is_empty() && stream.write_all(&out).is_err() {
             break;
         }
-        if stream.set_read_timeout(Some(wait_for(handle))).is_err() {
-            break;
+        // Not the socket's read timeout: see `sys::wait_readable`.
+        match sys::wait_readable(stream.as_fd(), Some(wait_for(handle))) {
+            Ok(true) => {}
+            Ok(false) => continue,
+            Err(_) => break,
         }
         match stream.read(&mut buf) {
             Ok(0) => break,

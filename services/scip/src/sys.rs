@@ -44,15 +44,20 @@ pub fn set_raw(fd: BorrowedFd<'_>) -> io::Result<()> {
 
 /// Waits until `fd` is readable (or hung up: a read then reports it) or the
 /// timeout passes; `Ok(false)` on timeout. `None` waits without limit.
+///
+/// `ppoll` takes the timeout in nanoseconds (a high-resolution timer), so
+/// an emulated sensor that waits for its next scan sends it on time, not
+/// on the next millisecond or scheduler tick (`poll`'s milliseconds and a
+/// socket's `SO_RCVTIMEO` jiffies would shift every scan by a varying
+/// fraction of that, which a driver's clock filter then sees as jitter).
 pub fn wait_readable(fd: BorrowedFd<'_>, timeout: Option<Duration>) -> io::Result<bool> {
-    let ms: libc::c_int = match timeout {
-        None => -1,
-        Some(t) => {
-            // Round up so that a short timeout does not become a busy 0.
-            let ms = t.as_micros().div_ceil(1000);
-            ms.min(libc::c_int::MAX as u128) as libc::c_int
-        }
-    };
+    let ts = timeout.map(|t| libc::timespec {
+        tv_sec: t.as_secs().min(libc::time_t::MAX as u64) as libc::time_t,
+        tv_nsec: t.subsec_nanos() as libc::c_long,
+    });
+    let ts_ptr = ts
+        .as_ref()
+        .map_or(std::ptr::null(), |t| t as *const libc::timespec);
     let mut pfd = libc::pollfd {
         fd: fd.as_raw_fd(),
         events: libc::POLLIN,
@@ -60,8 +65,10 @@ pub fn wait_readable(fd: BorrowedFd<'_>, timeout: Option<Duration>) -> io::Resul
     };
     loop {
         // SAFETY: `pfd` is one valid pollfd and the count passed is 1; the
-        // descriptor is borrowed for the duration of the call.
-        let ret = unsafe { libc::poll(&mut pfd, 1, ms) };
+        // descriptor is borrowed for the duration of the call; `ts_ptr` is
+        // null or points to `ts`, alive for the call; a null signal mask
+        // leaves the thread's mask as it is.
+        let ret = unsafe { libc::ppoll(&mut pfd, 1, ts_ptr, std::ptr::null()) };
         if ret < 0 {
             let e = io::Error::last_os_error();
             if e.kind() == io::ErrorKind::Interrupted {

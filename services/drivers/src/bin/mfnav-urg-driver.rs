@@ -154,6 +154,26 @@ fn follow_clock(
     Ok(exit != LoopExit::Stopped)
 }
 
+/// Logs the sensor clock's estimate once it is calibrated: the drift of
+/// the sensor's timer against this host, the latency from a scan's first
+/// step to its reception that the stamps have removed, and how well the
+/// `TM` exchange pinned the offset.
+fn log_sensor_clock<C: Connector>(client: &UrgClient<C>, latency: f64) {
+    let filter = client.clock_filter();
+    let sync = client.last_sync();
+    tracing::info!(
+        drift_ppm = format_args!("{:.1}", (1.0 / filter.rate() - 1.0) * 1e6),
+        latency_ms = format_args!("{:.3}", latency * 1e3),
+        tm_uncertainty_ms = format_args!(
+            "{:.3}",
+            sync.map_or(f64::NAN, |s| s.anchor.uncertainty * 1e3)
+        ),
+        tm_best_round_trip_ms =
+            format_args!("{:.3}", sync.map_or(f64::NAN, |s| s.best_round_trip * 1e3)),
+        "sensor clock calibrated"
+    );
+}
+
 fn run<C: Connector>(args: &Args, connector: C, config: ClientConfig) -> anyhow::Result<ExitCode> {
     let stack = Stack::open(&args.namespace, "urg-driver")?;
     let scans: Publisher<LaserScan> = stack.publisher()?;
@@ -180,6 +200,7 @@ fn run<C: Connector>(args: &Args, connector: C, config: ClientConfig) -> anyhow:
     let mut client = UrgClient::new(connector, config).with_epoch(epoch);
     let mut was_connected = false;
     let mut waiting_for_clock = false;
+    let mut clock_reported = false;
     let mut published: u64 = 0;
     // `stop`: set by the clock thread when the signal woke it instead.
     while !SignalHandler::termination_requested() && !stop.load(Ordering::SeqCst) {
@@ -189,6 +210,7 @@ fn run<C: Connector>(args: &Args, connector: C, config: ClientConfig) -> anyhow:
                 // The client reconnects by itself on the next call.
                 tracing::warn!("LIDAR: {e}");
                 was_connected &= client.is_connected();
+                clock_reported &= client.is_connected();
                 continue;
             }
         };
@@ -206,6 +228,10 @@ fn run<C: Connector>(args: &Args, connector: C, config: ClientConfig) -> anyhow:
                 scan_hz = 1.0 / params.scan_period(),
                 "LIDAR streaming"
             );
+        }
+        if !clock_reported && let Some(latency) = client.clock_filter().latency() {
+            clock_reported = true;
+            log_sensor_clock(&client, latency);
         }
         let local_ns = (scan.host_time.max(0.0) * 1e9) as u64;
         let stamp_ns = if args.clock_from == ClockFrom::None {

@@ -14,8 +14,10 @@
 //!
 //! Faults: `--faults drop,checksum,garble,stall,status,restart` injects
 //! them in turn, one every `--fault-every-s` seconds; `--clock-offset-ms`
-//! and `--clock-drift` shift the sensor's timer. Prints `tcp ADDR` and
-//! `pty PATH` on stdout once it serves. SIGINT/SIGTERM end it with 0.
+//! and `--clock-drift` shift the sensor's timer, and `--scan-times` writes
+//! down the true time of every scan for checking a driver's stamps. Prints
+//! `tcp ADDR` and `pty PATH` on stdout once it serves. SIGINT/SIGTERM end
+//! it with 0.
 
 #![forbid(unsafe_code)]
 
@@ -91,6 +93,11 @@ struct Args {
     /// The sensor's timer runs at (1 + drift) ms per ms.
     #[arg(long, default_value_t = 0.0)]
     clock_drift: f64,
+    /// Write the true time of every served scan's first step, on the
+    /// simulator's clock (ns, one per line), to this file: what a driver's
+    /// stamps are checked against.
+    #[arg(long)]
+    scan_times: Option<PathBuf>,
     /// Only check the arguments and the files they name, then exit.
     #[arg(long)]
     check: bool,
@@ -120,6 +127,8 @@ struct World {
     poses: VecDeque<(u64, Pose2)>,
     /// This process's clock (ns since `epoch`) against the simulator's.
     clock: ClockFollower,
+    /// Where the true scan times go (`--scan-times`).
+    scan_times: Option<std::fs::File>,
 }
 
 impl World {
@@ -152,10 +161,16 @@ impl World {
             .clock
             .offset_ns()
             .map(|offset| (local_ns as i64 - offset).max(0) as u64);
-        let Some(pose) = remote.and_then(|t| self.pose_at(t)) else {
+        let Some((t_ns, pose)) = remote.and_then(|t| Some((t, self.pose_at(t)?))) else {
             // No simulation (yet): no returns.
             return ScanData::default();
         };
+        if let Some(file) = &mut self.scan_times
+            && let Err(e) = writeln!(file, "{t_ns}")
+        {
+            tracing::error!("writing a scan time: {e}");
+            self.scan_times = None;
+        }
         let p = self.lidar.profile().clone();
         let scan = self
             .lidar
@@ -227,6 +242,12 @@ fn main() -> anyhow::Result<ExitCode> {
     if args.check {
         return Ok(ExitCode::SUCCESS);
     }
+    let scan_times = match &args.scan_times {
+        Some(path) => Some(
+            std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?,
+        ),
+        None => None,
+    };
     // Installs the SIGINT/SIGTERM handler before the server threads start.
     let _ = SignalHandler::termination_requested();
 
@@ -236,6 +257,7 @@ fn main() -> anyhow::Result<ExitCode> {
         rng: Xoshiro256PlusPlus::seed_from_u64(sim_seed(args.seed) ^ 0x5C1B),
         poses: VecDeque::new(),
         clock: ClockFollower::default(),
+        scan_times,
     }));
     let emulator = || {
         let w = world.clone();
