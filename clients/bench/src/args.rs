@@ -108,6 +108,9 @@ pub struct BenchArgs {
     /// Skip the pipeline part.
     #[arg(long)]
     pub no_pipeline: bool,
+    /// Skip the LIDAR driver part (`mfnav-urg-driver`'s added latency).
+    #[arg(long)]
+    pub no_driver: bool,
     /// Estimator particle counts of the pipeline runs.
     #[arg(long, value_delimiter = ',', default_values_t = [500, 2000, 5000])]
     pub particles: Vec<usize>,
@@ -160,6 +163,7 @@ impl Default for BenchArgs {
             payloads: Vec::new(),
             no_transport: false,
             no_pipeline: false,
+            no_driver: false,
             particles: vec![500, 2000, 5000],
             estimator_mode: EstimatorMode::DeadReckoning,
             pipeline_sched: Sched::Other,

@@ -17,6 +17,9 @@
 //! 2. **Pipeline** ([`pipeline`]): `mfnav-sim-driver --mode realtime`,
 //!    `mfnav-estimator` and `mfnav-navigator` for each particle count, watched
 //!    by an observer process that times scans, poses and commands.
+//! 3. **Driver** ([`driver`]): `mfnav-urg-driver` reading the 1081-step
+//!    stream of `mfnav-urg-sim` over loopback TCP; its added latency from
+//!    the last byte read to the sample in shared memory, and the scan rate.
 //!
 //! Histograms are HdrHistograms; the warm-up is excluded; results go to a
 //! terminal table and optionally `--json`, `--markdown` (README table naming
@@ -32,6 +35,7 @@
 #![deny(missing_docs)]
 
 pub mod clock;
+pub mod driver;
 pub mod payload;
 pub mod pipeline;
 pub mod report;

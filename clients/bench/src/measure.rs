@@ -73,11 +73,11 @@ pub fn measure(args: &BenchArgs) -> anyhow::Result<Report> {
             .collect(),
         runs: Vec::new(),
     };
+    let world = match &args.world {
+        Some(w) => w.clone(),
+        None => Path::new(env!("CARGO_MANIFEST_DIR")).join("../../deploy/worlds/fmt-course"),
+    };
     for &n in &particle_runs {
-        let world = match &args.world {
-            Some(w) => w.clone(),
-            None => Path::new(env!("CARGO_MANIFEST_DIR")).join("../../deploy/worlds/fmt-course"),
-        };
         bar.set_message(format!("pipeline {n} particles"));
         let run = PipelineRunner {
             bin_dir: &bin_dir,
@@ -96,6 +96,19 @@ pub fn measure(args: &BenchArgs) -> anyhow::Result<Report> {
         base += pipeline_scans + pipeline_warmup;
         bar.set_position(base);
     }
+    let driver = if args.no_driver {
+        None
+    } else {
+        bar.set_message("LIDAR driver");
+        let run = crate::driver::DriverRunner {
+            bin_dir: &bin_dir,
+            world: &world,
+            dir: &tmp,
+            seconds: pipeline_seconds,
+            warmup: pipeline_warmup_seconds,
+        };
+        Some(run.execute().context("LIDAR driver")?)
+    };
     bar.finish_and_clear();
     let hop = transports
         .iter()
@@ -129,6 +142,7 @@ pub fn measure(args: &BenchArgs) -> anyhow::Result<Report> {
         },
         transports,
         pipeline,
+        driver,
         targets: Vec::new(),
     };
     report.targets = report::check_targets(&report);

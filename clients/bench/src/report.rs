@@ -220,6 +220,29 @@ pub fn terminal_table(r: &Report) -> String {
             }
         }
     }
+    if let Some(d) = &r.driver {
+        let _ = writeln!(
+            s,
+            "\nLIDAR driver ({}, {} beams, {:.1} scans/s), bytes read -> sample published, microseconds",
+            d.driver, d.beams, d.scan_hz
+        );
+        let _ = writeln!(
+            s,
+            "{:>9} {:>9} {:>9} {:>9} {:>9} {:>7}",
+            "p50", "p90", "p99", "p99.9", "max", "n"
+        );
+        let st = &d.stats;
+        let _ = writeln!(
+            s,
+            "{:>9} {:>9} {:>9} {:>9} {:>9} {:>7}",
+            us(st.p50_ns),
+            us(st.p90_ns),
+            us(st.p99_ns),
+            us(st.p999_ns),
+            us(st.max_ns),
+            st.samples
+        );
+    }
     if !r.targets.is_empty() {
         let _ = writeln!(s, "\nTargets");
         for t in &r.targets {
@@ -258,6 +281,9 @@ pub fn markdown(r: &Report) -> String {
     }
     if !r.pipeline.runs.is_empty() {
         pipeline_markdown(r, &mut s);
+    }
+    if let Some(d) = &r.driver {
+        driver_markdown(r, d, &mut s);
     }
     if !r.targets.is_empty() {
         targets_markdown(r, &mut s);
@@ -376,6 +402,36 @@ fn pipeline_markdown(r: &Report, s: &mut String) {
         }
     }
     let _ = writeln!(s);
+}
+
+/// The LIDAR driver's row.
+fn driver_markdown(r: &Report, d: &crate::driver::DriverLatency, s: &mut String) {
+    let _ = writeln!(
+        s,
+        "LIDAR driver: {}, {} beams with intensities served by `mfnav-urg-sim`, from the last \
+         byte of a scan read to its `LaserScan` in shared memory (decoding, check sums, \
+         conversion, publishing), timed by the driver; {} s recorded after {} s warm-up; \
+         microseconds.\n",
+        d.driver, d.beams, r.settings.pipeline_seconds, r.settings.pipeline_warmup_seconds
+    );
+    let _ = writeln!(
+        s,
+        "| driver | beams | scans/s | p50 | p90 | p99 | p99.9 | max | samples |"
+    );
+    let _ = writeln!(s, "|---|---:|---:|---:|---:|---:|---:|---:|---:|");
+    let st = &d.stats;
+    let _ = writeln!(
+        s,
+        "| mfnav-urg-driver | {} | {:.1} | {} | {} | {} | {} | {} | {} |\n",
+        d.beams,
+        d.scan_hz,
+        us(st.p50_ns),
+        us(st.p90_ns),
+        us(st.p99_ns),
+        us(st.p999_ns),
+        us(st.max_ns),
+        st.samples
+    );
 }
 
 /// The targets table.

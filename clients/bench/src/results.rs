@@ -100,6 +100,9 @@ pub struct Report {
     pub transports: Vec<TransportResult>,
     /// Pipeline results.
     pub pipeline: PipelineReport,
+    /// The LIDAR driver's added latency (absent with `--no-driver`).
+    #[serde(default)]
+    pub driver: Option<crate::driver::DriverLatency>,
     /// The targets.
     pub targets: Vec<TargetCheck>,
 }

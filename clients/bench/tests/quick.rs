@@ -14,7 +14,13 @@ fn bin_dir() -> PathBuf {
 
 /// Builds the stack's processes next to the endpoint binary.
 fn build_stack(dir: &std::path::Path) {
-    for b in ["mfnav-sim-driver", "mfnav-estimator", "mfnav-navigator"] {
+    for b in [
+        "mfnav-sim-driver",
+        "mfnav-estimator",
+        "mfnav-navigator",
+        "mfnav-urg-sim",
+        "mfnav-urg-driver",
+    ] {
         assert_eq!(mfnav_testkit::workspace_binary(b).parent(), Some(dir));
     }
 }
@@ -148,10 +154,21 @@ fn quick_mode_writes_complete_and_sane_json() {
         }
     }
 
+    {
+        let d = &json["driver"];
+        assert_sane_stats(d, "LIDAR driver");
+        assert_eq!(u(d, "beams"), 1081);
+        // The emulated UTM-30LX scans at 40 Hz; a driver that lost or
+        // repeated scans would not show it.
+        let hz = d["scan_hz"].as_f64().expect("scan_hz");
+        assert!((38.0..42.0).contains(&hz), "driver published {hz} scans/s");
+    }
+
     let md = std::fs::read_to_string(out.join("bench.md")).unwrap();
     let cpu = json["machine"]["cpu"].as_str().unwrap();
     assert!(md.contains(cpu), "the Markdown names the CPU");
     assert!(md.contains("| plumbing-event | scan1081 |"));
+    assert!(md.contains("| mfnav-urg-driver | 1081 |"));
     let svg = std::fs::read_to_string(out.join("bench.svg")).unwrap();
     assert!(svg.starts_with("<svg") && svg.contains("plumbing-event"));
     let _ = std::fs::remove_dir_all(&out);

@@ -86,6 +86,13 @@ struct Args {
     /// Least time between connection attempts.
     #[arg(long, default_value_t = 200)]
     reconnect_ms: u64,
+    /// At exit, write the driver's added latency here (`-`: stdout), one
+    /// published scan per line: when its last byte was read (s since the
+    /// driver started) and the time from then to the sample being in
+    /// shared memory (ns; decoding, conversion, publishing). What
+    /// `mfnav bench` reports.
+    #[arg(long)]
+    latency_out: Option<PathBuf>,
     /// Only check the arguments, then exit (what `mfnav up --check` runs).
     #[arg(long)]
     check: bool,
@@ -98,6 +105,9 @@ fn main() -> anyhow::Result<ExitCode> {
         && !(r.is_finite() && r > 0.0)
     {
         anyhow::bail!("--range-max {r}: a positive distance in metres");
+    }
+    if let Some(out) = &args.latency_out {
+        mfnav_output::Output::new(out).check()?;
     }
     if args.check {
         return Ok(ExitCode::SUCCESS);
@@ -202,6 +212,8 @@ fn run<C: Connector>(args: &Args, connector: C, config: ClientConfig) -> anyhow:
     let mut waiting_for_clock = false;
     let mut clock_reported = false;
     let mut published: u64 = 0;
+    // `(read at, s; added latency, ns)` per published scan, when asked for.
+    let mut latencies: Vec<(f64, u64)> = Vec::new();
     // `stop`: set by the clock thread when the signal woke it instead.
     while !SignalHandler::termination_requested() && !stop.load(Ordering::SeqCst) {
         let scan = match client.next_scan() {
@@ -259,6 +271,10 @@ fn run<C: Connector>(args: &Args, connector: C, config: ClientConfig) -> anyhow:
             .try_publish_with(|m| fill_laser_scan(&scan, &meta, m))?
             .context("publishing a scan")?;
         published += 1;
+        if args.latency_out.is_some() && latencies.len() < MAX_LATENCY_SAMPLES {
+            let added = (client.now() - scan.received_at).max(0.0);
+            latencies.push((scan.received_at, (added * 1e9) as u64));
+        }
     }
     stop.store(true, Ordering::SeqCst);
     if client.is_connected() {
@@ -268,5 +284,15 @@ fn run<C: Connector>(args: &Args, connector: C, config: ClientConfig) -> anyhow:
         let _ = t.join();
     }
     tracing::info!(published, "LIDAR driver stopping");
+    if let Some(out) = &args.latency_out {
+        let text: String = latencies
+            .iter()
+            .map(|(at, ns)| format!("{at:.6} {ns}\n"))
+            .collect();
+        mfnav_output::Output::new(out).write(text)?;
+    }
     Ok(ExitCode::SUCCESS)
 }
+
+/// The most scans `--latency-out` keeps (7 hours at 40 Hz).
+const MAX_LATENCY_SAMPLES: usize = 1_000_000;
