@@ -243,6 +243,10 @@ fn faults_reported_and_recovered(ns: &str, serve: &[&str], connect: &str, faults
         );
     }
     seen.check(100);
+    eprintln!(
+        "{connect}: longest time without a scan {:?}",
+        seen.longest_gap()
+    );
     assert!(
         seen.longest_gap() < Duration::from_secs(1),
         "a fault was not recovered from within 1 s: {:?} without a scan\n{text}",
