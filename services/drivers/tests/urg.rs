@@ -300,27 +300,22 @@ fn pty_faults_are_reported_and_recovered() {
 /// scan's first step, which the emulator writes down on the same
 /// (simulator's) clock. Without the drift estimate the error would pass
 /// 1 ms 10 s in; without the latency removed it would be about 19 ms.
-#[test]
-fn stamps_follow_the_sensor_clock_offset_and_drift() {
-    let ns = unique_namespace("urg-clock");
+fn stamps_follow_the_sensor_clock(ns: &str, serve: &[&str], connect: &str) {
     let truth_file = std::env::temp_dir().join(format!("{ns}-scan-times.txt"));
     let truth_arg = truth_file.to_str().unwrap();
-    let (emu, addr) = emulator_with(
-        &ns,
-        &[
-            "--tcp",
-            "127.0.0.1:0",
-            "--clock-offset-ms",
-            "5000000",
-            "--clock-drift",
-            "1e-4",
-            "--scan-times",
-            truth_arg,
-        ],
-    );
-    let log = log_path(&ns);
-    let drv = driver(&ns, &["--tcp", &addr], &log);
-    let seen = play(&ns, Duration::from_secs(40));
+    let mut args = serve.to_vec();
+    args.extend([
+        "--clock-offset-ms",
+        "5000000",
+        "--clock-drift",
+        "1e-4",
+        "--scan-times",
+        truth_arg,
+    ]);
+    let (emu, at) = emulator_with(ns, &args);
+    let log = log_path(ns);
+    let drv = driver(ns, &[connect, &at], &log);
+    let seen = play(ns, Duration::from_secs(40));
     let text = stop(drv, emu, &log);
     seen.check(800);
     let mut truths: Vec<u64> = std::fs::read_to_string(&truth_file)
@@ -354,7 +349,7 @@ fn stamps_follow_the_sensor_clock_offset_and_drift() {
     let worst = judged.iter().map(|e| e.abs()).fold(0.0, f64::max);
     let mean = judged.iter().sum::<f64>() / judged.len() as f64;
     eprintln!(
-        "stamp error over {} scans: mean {mean:.3} ms, worst {worst:.3} ms",
+        "{connect}: stamp error over {} scans: mean {mean:.3} ms, worst {worst:.3} ms",
         judged.len()
     );
     assert!(
@@ -373,4 +368,16 @@ fn stamps_follow_the_sensor_clock_offset_and_drift() {
         (drift - 100.0).abs() < 10.0,
         "drift {drift} ppm, injected 100:\n{text}"
     );
+}
+
+#[test]
+fn tcp_stamps_follow_the_sensor_clock_offset_and_drift() {
+    let ns = unique_namespace("urg-tcp-clock");
+    stamps_follow_the_sensor_clock(&ns, &["--tcp", "127.0.0.1:0"], "--tcp");
+}
+
+#[test]
+fn pty_stamps_follow_the_sensor_clock_offset_and_drift() {
+    let ns = unique_namespace("urg-pty-clock");
+    stamps_follow_the_sensor_clock(&ns, &["--no-tcp", "--pty"], "--serial");
 }

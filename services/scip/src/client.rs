@@ -324,7 +324,21 @@ impl<C: Connector> UrgClient<C> {
             Err(e) => return Err(e),
         }
         let mut tm = TmSync::new();
-        for _ in 0..self.config.tm_round_trips.max(1) {
+        let n = self.config.tm_round_trips.max(1);
+        // The timer reads whole milliseconds, so round trips made back to
+        // back (microseconds apart on a LAN) all bound the same millisecond
+        // and leave the anchor +-0.5 ms uncertain. Starting them 1 + 1/n ms
+        // apart walks their phase across the millisecond in n steps; the
+        // intersection (see `TmSync`) is then about 1/n ms wide.
+        let spacing = (1.0 + 1.0 / n as f64) * 1e-3;
+        for k in 0..n {
+            if k > 0 {
+                let due = tm.first_send().unwrap_or(0.0) + k as f64 * spacing;
+                let wait = due - self.now();
+                if wait > 0.0 {
+                    std::thread::sleep(Duration::from_secs_f64(wait));
+                }
+            }
             let send = self.now();
             let (reply, recv) = self.command(Command::Time(TmMode::Request))?;
             let Reply::Time(raw) = reply else {
