@@ -31,7 +31,7 @@ pub fn all() -> Vec<Target> {
     vec![
         Target {
             name: "pgm",
-            what: "map image (PGM P5/P2) + thresholding",
+            what: "map image (PGM P5/P2 here; PNG, BMP, ... by the image crate) + thresholding",
             seeds: pgm_seeds,
             run: run_pgm,
         },
@@ -166,7 +166,18 @@ fn pgm_seeds(s: &Sources) -> Vec<Vec<u8>> {
         small_pgm(true),
         small_pgm(false),
         file(&s.deploy.join("worlds/test-loop/map.pgm")),
+        small_png(),
     ]
+}
+
+/// The binary seed map as an RGB PNG (the other decoder path).
+fn small_png() -> Vec<u8> {
+    let grey = image::load_from_memory(&small_pgm(true)).expect("the seed PGM decodes");
+    let mut out = std::io::Cursor::new(Vec::new());
+    image::DynamicImage::ImageRgb8(grey.into_rgb8())
+        .write_to(&mut out, image::ImageFormat::Png)
+        .expect("PNG encoding in memory");
+    out.into_inner()
 }
 
 fn run_pgm(b: &[u8]) {

@@ -317,3 +317,40 @@ fn an_unreachable_waypoint_is_a_failure_with_its_reason() {
         "{table}"
     );
 }
+
+/// A map_server user's map is as often a PNG as a PGM: the shipped test
+/// loop's image converted to PNG (by the `image` crate, as any tool would)
+/// loads to the same grid and gives the same trials, bit for bit.
+#[test]
+fn a_png_map_gives_the_same_run_as_the_pgm() {
+    let world = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../deploy/worlds/test-loop");
+    let dir = temp_dir("png-map");
+    image::open(world.join("map.pgm"))
+        .expect("the shipped PGM decodes")
+        .save(dir.join("map.png"))
+        .unwrap();
+    let yaml = std::fs::read_to_string(world.join("map.yaml")).unwrap();
+    assert!(yaml.contains("map.pgm"), "{yaml}");
+    std::fs::write(dir.join("map.yaml"), yaml.replace("map.pgm", "map.png")).unwrap();
+    let pgm = mfnav_world::load_map(world.join("map.yaml")).unwrap();
+    let png = mfnav_world::load_map(dir.join("map.yaml")).unwrap();
+    assert_eq!(png, pgm, "the same grid");
+    let waypoints = mfnav_world::load_waypoints(world.join("waypoints.yaml"), Some(&pgm)).unwrap();
+    let start = test_loop_course(CourseParams::default()).unwrap().start;
+    let run = |map| {
+        let spec = ExperimentSpec {
+            trials: 1,
+            modes: vec![true],
+            seed: 5,
+            config: StackConfig::default(),
+            map,
+            waypoints: waypoints.clone(),
+            start,
+            threads: 1,
+        };
+        to_json(&run_experiment(&spec, |_, _| {}).unwrap(), false)
+    };
+    let (a, b) = (run(pgm), run(png));
+    assert!(a.contains("\"finished\""), "{a}");
+    assert_eq!(a, b);
+}

@@ -8,7 +8,7 @@
 //!   to two walls of a corner).
 //!
 //! - Files: [`load_map`] / [`save_map`] for ROS `map_server` maps (YAML plus
-//!   PGM), [`load_waypoints`] / [`save_waypoints_yaml`] for waypoint files
+//!   an image in any format map_server reads; saved as PGM), [`load_waypoints`] / [`save_waypoints_yaml`] for waypoint files
 //!   (YAML or CSV), with errors that name the file, line and field.
 //! - Geometry on the grid: [`OccupancyGrid::raycast`] (exact grid traversal,
 //!   used by the LIDAR simulator) and [`OccupancyGrid::distance_field`] (exact

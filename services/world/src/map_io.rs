@@ -1,15 +1,28 @@
 //! Loading and saving occupancy grids in the ROS `map_server` format.
 //!
 //! A map is a YAML file (keys `image`, `resolution`, `origin`, `negate`,
-//! `occupied_thresh`, `free_thresh`, optional `mode`) plus an 8-bit PGM image
-//! (binary `P5` or ASCII `P2`) whose path is relative to the YAML file.
-//! Thresholding follows map_server: with `p = (255 - v) / 255` (or `v / 255`
-//! when `negate` is 1), a pixel is occupied when `p > occupied_thresh`, free
-//! when `p < free_thresh`, unknown otherwise. `mode: scale` is thresholded the
-//! same way (the grid here is trinary); `mode: raw` reads the pixel as an
-//! occupancy percentage (0..=100, anything above 100 is unknown) and
-//! thresholds `v / 100`. Keys that map_server does not know are ignored, as
-//! map_server does.
+//! `occupied_thresh`, `free_thresh`, optional `mode`) plus an image whose
+//! path is relative to the YAML file: 8-bit PGM (binary `P5` or ASCII `P2`,
+//! read here), or any other format map_server reads through SDL_image (PNG,
+//! JPEG, BMP, GIF, TGA, TIFF, PPM and 16-bit PGM, through the `image`
+//! crate; 16-bit channels are reduced to 8 bits as SDL_image does).
+//!
+//! Each pixel becomes a value as ROS 1 map_server computes it
+//! (`map_server/src/image_loader.cpp`): the average of its channels (in
+//! `trinary` mode all of them, the alpha channel included; in `scale` and
+//! `raw` modes the colour channels only), `255 - average` when `negate` is
+//! set. In `trinary` and `scale` modes, with `occ = (255 - value) / 255`, the
+//! cell is occupied (100) when `occ > occupied_thresh`, free (0) when
+//! `occ < free_thresh`, and otherwise unknown (`trinary`) or a probability
+//! 1..99 (`scale`); in `raw` mode the value itself is the cell (0..100 an
+//! occupancy percentage, above 100 unknown). The grid here keeps what a
+//! localiser like amcl makes of map_server's cells: 0 is free, 100
+//! occupied, anything else unknown. Palette images are read through their
+//! palette's colours (SDL_image hands map_server the palette index, which
+//! only equals the grey level for grey palettes). Keys that map_server
+//! does not know are ignored, as map_server does; a non-zero origin yaw is
+//! kept in the grid's origin but warned about, since map_server's users
+//! (and the grid's ray casting here) take the map as unrotated.
 //!
 //! Saving writes what `map_saver` writes: 254 free, 0 occupied, 205 unknown,
 //! `negate: 0`, `occupied_thresh: 0.65`, `free_thresh: 0.196`.
@@ -84,7 +97,8 @@ pub enum MapError {
         /// The resolved image path.
         image: PathBuf,
     },
-    /// The image is not an 8-bit PGM, or its size does not match its data.
+    /// The image cannot be decoded, is too large, or its size does not
+    /// match its data.
     #[error("{path}: bad image: {reason}")]
     BadImage {
         /// The image file.
@@ -167,11 +181,89 @@ pub fn map_from_parts(
 }
 
 fn grid_from_bytes(meta: &MapMeta, bytes: &[u8]) -> Result<OccupancyGrid, MapError> {
-    let pgm = parse_pgm(bytes).map_err(|reason| MapError::BadImage {
+    let raster = decode_image(bytes).map_err(|reason| MapError::BadImage {
         path: meta.image.clone(),
         reason,
     })?;
-    Ok(grid_from_image(&pgm, meta))
+    if meta.origin.yaw != 0.0 {
+        tracing::warn!(
+            image = %meta.image.display(),
+            yaw = meta.origin.yaw,
+            "the map's origin has a yaw; map_server's users take maps as unrotated, \
+             and so does this grid's ray casting"
+        );
+    }
+    Ok(grid_from_image(&raster, meta))
+}
+
+/// An image as map_server sees it: 8-bit channels, interleaved.
+struct Raster {
+    width: usize,
+    height: usize,
+    /// 1 (grey), 3 (RGB) or 4 (RGBA).
+    channels: usize,
+    data: Vec<u8>,
+}
+
+impl Raster {
+    /// map_server's value of pixel `i` before `negate`: the mean of its
+    /// channels, the alpha channel included when `with_alpha`.
+    fn average(&self, i: usize, with_alpha: bool) -> f64 {
+        let n = if self.channels == 4 && !with_alpha {
+            3
+        } else {
+            self.channels
+        };
+        let px = &self.data[i * self.channels..i * self.channels + n];
+        px.iter().map(|&v| f64::from(v)).sum::<f64>() / n as f64
+    }
+}
+
+/// Decodes a map image: 8-bit PGM here, everything else with `image`.
+fn decode_image(bytes: &[u8]) -> Result<Raster, String> {
+    if bytes.starts_with(b"P5") || bytes.starts_with(b"P2") {
+        // None: a 16-bit PGM, which the `image` crate reads.
+        if let Some(pgm) = parse_pgm(bytes)? {
+            return Ok(Raster {
+                width: pgm.width,
+                height: pgm.height,
+                channels: 1,
+                data: pgm.pixels,
+            });
+        }
+    }
+    let mut reader = image::ImageReader::new(std::io::Cursor::new(bytes))
+        .with_guessed_format()
+        .map_err(|e| e.to_string())?;
+    if reader.format().is_none() {
+        return Err(
+            "not an image map_server reads (PGM, PNG, JPEG, BMP, GIF, TGA, TIFF, PPM)".into(),
+        );
+    }
+    let mut limits = image::Limits::default();
+    let side = u32::try_from(1usize << 14).unwrap_or(u32::MAX);
+    limits.max_image_width = Some(side);
+    limits.max_image_height = Some(side);
+    limits.max_alloc = Some((MAX_MAP_CELLS as u64) * 8);
+    reader.limits(limits);
+    let img = reader.decode().map_err(|e| e.to_string())?;
+    let (width, height) = (img.width() as usize, img.height() as usize);
+    if width == 0 || height == 0 {
+        return Err(format!("empty image {width} x {height}"));
+    }
+    let color = img.color();
+    let (channels, data) = match (color.has_color(), color.has_alpha()) {
+        (false, false) => (1, img.into_luma8().into_raw()),
+        // Grey with alpha comes to map_server as RGBA (SDL_image).
+        (_, true) => (4, img.into_rgba8().into_raw()),
+        (true, false) => (3, img.into_rgb8().into_raw()),
+    };
+    Ok(Raster {
+        width,
+        height,
+        channels,
+        data,
+    })
 }
 
 /// Checks the text of a YAML file.
@@ -251,47 +343,49 @@ fn parse_meta(text: &str, path: &Path) -> Result<MapMeta, MapError> {
     })
 }
 
-/// The grid of an image, thresholded as map_server does.
-fn grid_from_image(pgm: &Pgm, meta: &MapMeta) -> OccupancyGrid {
+/// The grid of an image: map_server's cell values (see the module
+/// documentation), read as a localiser does.
+fn grid_from_image(img: &Raster, meta: &MapMeta) -> OccupancyGrid {
     let mut grid = OccupancyGrid::new(
-        pgm.width,
-        pgm.height,
+        img.width,
+        img.height,
         meta.resolution,
         meta.origin,
         Cell::Unknown,
     );
     let (free, occupied) = (meta.free, meta.occupied);
-    for img_row in 0..pgm.height {
+    let with_alpha = matches!(meta.mode, Mode::Trinary);
+    for img_row in 0..img.height {
         // The image's first row is the top of the map; grid row 0 is the bottom.
-        let row = pgm.height - 1 - img_row;
-        for col in 0..pgm.width {
-            let v = pgm.pixels[img_row * pgm.width + col];
+        let row = img.height - 1 - img_row;
+        for col in 0..img.width {
+            let mut value = img.average(img_row * img.width + col, with_alpha);
+            if meta.negate {
+                value = 255.0 - value;
+            }
             let cell = match meta.mode {
                 Mode::Trinary | Mode::Scale => {
-                    let p = if meta.negate {
-                        v as f64 / 255.0
+                    let occ = (255.0 - value) / 255.0;
+                    if occ > occupied {
+                        Cell::Occupied
+                    } else if occ < free {
+                        Cell::Free
                     } else {
-                        (255.0 - v as f64) / 255.0
-                    };
-                    threshold(p, free, occupied)
+                        // Unknown (trinary), or a probability 1..99 (scale).
+                        Cell::Unknown
+                    }
                 }
-                Mode::Raw if v > 100 => Cell::Unknown,
-                Mode::Raw => threshold(v as f64 / 100.0, free, occupied),
+                // map_server stores the value truncated to a byte.
+                Mode::Raw => match value as u8 {
+                    0 => Cell::Free,
+                    100 => Cell::Occupied,
+                    _ => Cell::Unknown,
+                },
             };
-            grid.cells[row * pgm.width + col] = cell;
+            grid.cells[row * img.width + col] = cell;
         }
     }
     grid
-}
-
-fn threshold(p: f64, free: f64, occupied: f64) -> Cell {
-    if p > occupied {
-        Cell::Occupied
-    } else if p < free {
-        Cell::Free
-    } else {
-        Cell::Unknown
-    }
 }
 
 /// Saves `grid` as `yaml_path` plus a PGM (P5) image beside it with the same
@@ -361,8 +455,9 @@ struct Pgm {
 }
 
 /// Parses an 8-bit PGM (P5 binary or P2 ASCII). Pixels are scaled to 0..=255
-/// when `maxval` is below 255.
-fn parse_pgm(bytes: &[u8]) -> Result<Pgm, String> {
+/// when `maxval` is below 255. `Ok(None)`: a valid header with more than 8
+/// bits per pixel, left to the `image` crate.
+fn parse_pgm(bytes: &[u8]) -> Result<Option<Pgm>, String> {
     let mut pos = 0usize;
     // Reads the next whitespace-separated header token, skipping `#` comments.
     let token = |pos: &mut usize| -> Option<String> {
@@ -401,8 +496,11 @@ fn parse_pgm(bytes: &[u8]) -> Result<Pgm, String> {
     if width == 0 || height == 0 {
         return Err(format!("empty image {width} x {height}"));
     }
-    if maxval == 0 || maxval > 255 {
-        return Err(format!("maxval {maxval}: only 8-bit images are supported"));
+    if maxval == 0 || maxval > 65535 {
+        return Err(format!("maxval {maxval}: must be 1..=65535"));
+    }
+    if maxval > 255 {
+        return Ok(None);
     }
     let n = width
         .checked_mul(height)
@@ -459,11 +557,11 @@ fn parse_pgm(bytes: &[u8]) -> Result<Pgm, String> {
             ));
         }
     }
-    Ok(Pgm {
+    Ok(Some(Pgm {
         width,
         height,
         pixels,
-    })
+    }))
 }
 
 #[cfg(test)]
@@ -533,10 +631,28 @@ mod tests {
         let p = write(&dir, &y, b"P5\n3 1\n255\n\x00\x80\xfe");
         let g = load_map(&p).unwrap();
         assert_eq!(g.cells, vec![Cell::Occupied, Cell::Unknown, Cell::Free]);
+        // Raw: the value is map_server's cell: 0 free, 100 occupied, and a
+        // probability in between (or above 100) neither.
         let y = format!("{GOOD}mode: raw\n");
-        let p = write(&dir, &y, b"P5\n3 1\n255\n\x00\x64\xff");
+        let p = write(&dir, &y, b"P5\n5 1\n255\n\x00\x64\xff\x01\x63");
         let g = load_map(&p).unwrap();
-        assert_eq!(g.cells, vec![Cell::Free, Cell::Occupied, Cell::Unknown]);
+        assert_eq!(
+            g.cells,
+            vec![
+                Cell::Free,
+                Cell::Occupied,
+                Cell::Unknown,
+                Cell::Unknown,
+                Cell::Unknown
+            ]
+        );
+        // ... after `negate`, as map_server applies it first.
+        let y = format!("{}mode: raw\n", GOOD.replace("negate: 0", "negate: 1"));
+        let p = write(&dir, &y, b"P5\n2 1\n255\n\xff\x9b");
+        assert_eq!(
+            load_map(&p).unwrap().cells,
+            vec![Cell::Free, Cell::Occupied]
+        );
         let y = format!("{GOOD}mode: fancy\n");
         let p = write(&dir, &y, b"P5\n3 1\n255\n\x00\x64\xff");
         assert!(matches!(
@@ -633,8 +749,9 @@ mod tests {
             (&b"P5\n2 2\n255\n\x00\x00\x00\x00\x00"[..], "header says"),
             (&b"P2\n2 2\n255\n0 0 0\n"[..], "truncated"),
             (&b"P2\n2 1\n255\n0 0 0\n"[..], "wrong size"),
-            (&b"P5\n2 2\n65535\n"[..], "8-bit"),
-            (&b"P6\n2 2\n255\n"[..], "not a PGM"),
+            (&b"P5\n2 2\n70000\n"[..], "maxval"),
+            (&b"GIF89a\x02"[..], "Gif"),
+            (&b"\x01\x02 not an image"[..], "not an image"),
             (&b"P5\n2\n"[..], "missing height"),
         ] {
             let p = write(&dir, GOOD, bytes);
@@ -643,6 +760,91 @@ mod tests {
             assert!(matches!(e, MapError::BadImage { .. }), "{msg}");
             assert!(msg.contains(what) && msg.contains("m.pgm"), "{msg}");
         }
+    }
+
+    /// `GOOD` with its image named `name`, and the image written there.
+    fn write_image(dir: &Path, yaml: &str, name: &str, bytes: &[u8]) -> PathBuf {
+        std::fs::write(dir.join(name), bytes).unwrap();
+        let p = dir.join(format!("{name}.yaml"));
+        std::fs::write(&p, yaml.replace("m.pgm", name)).unwrap();
+        p
+    }
+
+    fn encode(img: image::DynamicImage, format: image::ImageFormat) -> Vec<u8> {
+        let mut out = std::io::Cursor::new(Vec::new());
+        img.write_to(&mut out, format).unwrap();
+        out.into_inner()
+    }
+
+    #[test]
+    fn png_and_bmp_give_the_grid_of_the_pgm() {
+        let dir = tmpdir("formats");
+        // A map with every kind of pixel, grey levels across the thresholds.
+        let (w, h) = (16u32, 9u32);
+        let grey: Vec<u8> = (0..w * h).map(|i| (i * 37 % 256) as u8).collect();
+        let mut pgm = format!("P5\n{w} {h}\n255\n").into_bytes();
+        pgm.extend(&grey);
+        let want = load_map(write(&dir, GOOD, &pgm)).unwrap();
+        assert!(want.cells.contains(&Cell::Unknown) && want.cells.contains(&Cell::Free));
+        let luma = image::GrayImage::from_raw(w, h, grey.clone()).unwrap();
+        for (name, format) in [
+            ("m.png", image::ImageFormat::Png),
+            ("m.bmp", image::ImageFormat::Bmp),
+            ("m.tif", image::ImageFormat::Tiff),
+        ] {
+            let bytes = encode(image::DynamicImage::ImageLuma8(luma.clone()), format);
+            let got = load_map(write_image(&dir, GOOD, name, &bytes)).unwrap();
+            assert_eq!(got, want, "{name}");
+        }
+        // The same grey as RGB: three equal channels average to it.
+        let rgb = image::DynamicImage::ImageLuma8(luma).into_rgb8();
+        let bytes = encode(image::DynamicImage::ImageRgb8(rgb), image::ImageFormat::Png);
+        assert_eq!(
+            load_map(write_image(&dir, GOOD, "rgb.png", &bytes)).unwrap(),
+            want
+        );
+        // 16-bit PGM (big-endian samples): black and white.
+        let wide = b"P5\n2 1\n65535\n\x00\x00\xff\xff";
+        let g = load_map(write_image(&dir, GOOD, "w.pgm", wide)).unwrap();
+        assert_eq!(g.cells, vec![Cell::Occupied, Cell::Free]);
+    }
+
+    #[test]
+    fn colour_is_averaged_and_alpha_counts_in_trinary_only() {
+        let dir = tmpdir("colour");
+        let px: [[u8; 4]; 4] = [
+            [255, 0, 0, 255],     // mean 85 (alpha out), 127 (in)
+            [200, 250, 255, 255], // mean 235 or 240: free
+            [255, 255, 255, 0],   // transparent white: 255 or 191
+            [0, 0, 0, 255],       // black: 0 or 64
+        ];
+        let rgba = image::RgbaImage::from_raw(4, 1, px.concat()).unwrap();
+        let bytes = encode(
+            image::DynamicImage::ImageRgba8(rgba),
+            image::ImageFormat::Png,
+        );
+        // Trinary: the alpha channel is averaged in (as map_server does):
+        // occ = (255 - mean) / 255 = 0.50, 0.06, 0.25, 0.75.
+        let g = load_map(write_image(&dir, GOOD, "c.png", &bytes)).unwrap();
+        assert_eq!(
+            g.cells,
+            vec![Cell::Unknown, Cell::Free, Cell::Unknown, Cell::Occupied]
+        );
+        // Scale: colour channels only: occ = 0.67, 0.08, 0.0, 1.0.
+        let scale = format!("{GOOD}mode: scale\n");
+        let g = load_map(write_image(&dir, &scale, "c.png", &bytes)).unwrap();
+        assert_eq!(
+            g.cells,
+            vec![Cell::Occupied, Cell::Free, Cell::Free, Cell::Occupied]
+        );
+    }
+
+    #[test]
+    fn origin_yaw_is_kept() {
+        let dir = tmpdir("yaw");
+        let y = GOOD.replace("[1.0, -2.0, 0.0]", "[1.0, -2.0, 0.5]");
+        let g = load_map(write(&dir, &y, b"P5\n1 1\n255\n\x00")).unwrap();
+        assert_eq!(g.origin, Pose2::new(1.0, -2.0, 0.5));
     }
 
     #[test]
