@@ -22,6 +22,11 @@ fi
 echo "== installing the pinned Python packages"
 "$venv/bin/python" -m pip install --quiet --disable-pip-version-check \
     -r "$here/requirements.txt" -r "$here/requirements-test.txt"
+echo "== installing the mfnav-client package (pip install clients/python)"
+# A copy, not an editable install: the tests must see what users get.
+"$venv/bin/python" -m pip install --quiet --disable-pip-version-check \
+    --force-reinstall --no-deps "$here"
+rm -rf "$here/build" "$here"/*.egg-info
 
 echo "== building the stack binaries"
 # shellcheck disable=SC2086
@@ -29,4 +34,6 @@ echo "== building the stack binaries"
 
 echo "== pytest"
 cd "$here"
-exec "$venv/bin/python" -m pytest "$@"
+# The pytest script, not `python -m pytest`: that would put the current
+# directory (the checkout) on sys.path ahead of the installed package.
+exec "$venv/bin/pytest" "$@"

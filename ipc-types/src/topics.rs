@@ -98,7 +98,7 @@ impl Topic {
                 subscriber_buffer: 2,
                 history: 1,
                 max_publishers: 2,
-                max_subscribers: 4,
+                max_subscribers: 8,
             },
             // Waypoints and status change rarely; late joiners get the last one.
             Topic::Waypoints | Topic::NavStatus => Qos {

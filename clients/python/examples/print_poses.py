@@ -14,7 +14,6 @@ import argparse
 import json
 import sys
 
-import _path  # noqa: F401
 from mfnav_client import (
     DEFAULT_NAMESPACE, PoseEstimate, Subscriber, WaitLoop, WaypointStates, open_node,
 )

@@ -14,7 +14,6 @@ import argparse
 import json
 import math
 
-import _path  # noqa: F401
 from mfnav_client import DEFAULT_NAMESPACE, ParticleCloud, Subscriber, WaitLoop, open_node
 
 

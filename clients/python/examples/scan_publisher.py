@@ -27,7 +27,6 @@ import argparse
 import ctypes
 import sys
 
-import _path  # noqa: F401
 from mfnav_client import (
     DEFAULT_NAMESPACE, GroundTruth, LaserScan, Publisher, Subscriber, WaitLoop, open_node,
 )

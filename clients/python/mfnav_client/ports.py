@@ -15,8 +15,7 @@ import threading
 
 import iceoryx2 as iox2
 
-from . import messages
-from .topics import MAX_NODES_PER_SERVICE, QOS, service_name
+from .topics import MAX_NODES_PER_SERVICE, qos_of, service_name
 
 
 def open_node(name: str):
@@ -31,13 +30,23 @@ def open_node(name: str):
     return node
 
 
-def _builders(node, namespace: str, msg_type):
-    """The publish-subscribe and event service builders of ``msg_type``'s
-    topic, configured exactly as the Rust plumbing configures them."""
-    topic = msg_type.TOPIC
-    if topic is None:
-        raise ValueError(f"{msg_type.__name__} is not a top-level message")
-    qos = QOS[topic]
+def _topic(msg_type, topic):
+    """``topic``, or the stack's topic of ``msg_type`` when it is None."""
+    if topic is not None:
+        return topic
+    if msg_type.TOPIC is None:
+        raise ValueError(
+            f"{msg_type.__name__} has no topic of its own in the stack: name one (topic=...)"
+        )
+    return msg_type.TOPIC
+
+
+def _builders(node, namespace: str, msg_type, topic=None):
+    """The publish-subscribe and event service builders of ``topic`` (by
+    default ``msg_type``'s topic in the stack), configured exactly as the
+    Rust plumbing configures them."""
+    topic = _topic(msg_type, topic)
+    qos = qos_of(topic)
     name = iox2.ServiceName.new(service_name(namespace, topic))
     pubsub = (
         node.service_builder(name)
@@ -59,22 +68,23 @@ def _builders(node, namespace: str, msg_type):
     return pubsub, event, qos
 
 
-def _open_pair(node, namespace: str, msg_type):
-    pubsub, event, qos = _builders(node, namespace, msg_type)
+def _open_pair(node, namespace: str, msg_type, topic=None):
+    pubsub, event, qos = _builders(node, namespace, msg_type, topic)
     return pubsub.open_or_create(), event.open_or_create(), qos
 
 
 class Publisher:
-    """A typed publisher on ``<namespace>/<topic>`` with its notifier.
+    """A typed publisher on ``<namespace>/<topic>`` with its notifier;
+    ``topic`` defaults to the stack's topic of ``msg_type``.
 
     Unlike the Rust publisher it does not renumber: the caller sets
     ``header.seq`` (a third-party driver numbers its own samples).
     """
 
-    def __init__(self, node, namespace: str, msg_type):
+    def __init__(self, node, namespace: str, msg_type, topic: str = None):
         self.msg_type = msg_type
-        self.service = service_name(namespace, msg_type.TOPIC)
-        self._pubsub, self._event, _ = _open_pair(node, namespace, msg_type)
+        self.service = service_name(namespace, _topic(msg_type, topic))
+        self._pubsub, self._event, _ = _open_pair(node, namespace, msg_type, topic)
         self._port = self._pubsub.publisher_builder().create()
         self._notifier = self._event.notifier_builder().create()
 
@@ -96,12 +106,13 @@ class Publisher:
 
 
 class Subscriber:
-    """A typed subscriber on ``<namespace>/<topic>`` with its listener."""
+    """A typed subscriber on ``<namespace>/<topic>`` with its listener;
+    ``topic`` defaults to the stack's topic of ``msg_type``."""
 
-    def __init__(self, node, namespace: str, msg_type):
+    def __init__(self, node, namespace: str, msg_type, topic: str = None):
         self.msg_type = msg_type
-        self.service = service_name(namespace, msg_type.TOPIC)
-        self._pubsub, self._event, qos = _open_pair(node, namespace, msg_type)
+        self.service = service_name(namespace, _topic(msg_type, topic))
+        self._pubsub, self._event, qos = _open_pair(node, namespace, msg_type, topic)
         self._port = (
             self._pubsub.subscriber_builder()
             .buffer_size(qos.subscriber_buffer)

@@ -31,7 +31,7 @@ QOS = {
     "ground_truth": _DEFAULT,
     "pose": Qos(16, 1, 2, 8),
     "waypoints": Qos(8, 1, 2, 8),
-    "particles": Qos(2, 1, 2, 4),
+    "particles": Qos(2, 1, 2, 8),
     "cmd_vel": _DEFAULT,
     "nav_status": Qos(8, 1, 2, 8),
 }
@@ -39,9 +39,24 @@ QOS = {
 #: All topics, in pipeline order (``Topic::ALL``).
 ALL_TOPICS = list(QOS)
 
+#: The settings of a topic of one's own (not one of the stack's).
+OTHER_TOPIC_QOS = _DEFAULT
+
+
+def qos_of(topic: str) -> Qos:
+    """The buffer settings of ``topic``: the stack's for its own topics,
+    :data:`OTHER_TOPIC_QOS` for any other."""
+    return QOS.get(topic, OTHER_TOPIC_QOS)
+
 
 def service_name(namespace: str, topic: str) -> str:
-    """The iceoryx2 service name of ``topic`` in ``namespace``."""
-    if topic not in QOS:
-        raise ValueError(f"unknown topic {topic!r}; known: {', '.join(QOS)}")
+    """The iceoryx2 service name of ``topic`` in ``namespace``: any topic
+    name (letters, digits, ``_``, ``-``, ``.``), not only the stack's."""
+    if not topic or not all(c.isalnum() or c in "_-." for c in topic):
+        raise ValueError(
+            f"bad topic name {topic!r}: letters, digits, '_', '-' and '.' "
+            f"(the stack's topics: {', '.join(QOS)})"
+        )
+    if not namespace or "/" in namespace:
+        raise ValueError(f"bad namespace {namespace!r}: a non-empty name without '/'")
     return f"{namespace}/{topic}"

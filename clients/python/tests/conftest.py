@@ -20,7 +20,16 @@ WORLD = REPO / "deploy" / "worlds" / "fmt-course"
 START = "0,0,1.5707963267948966"
 EXAMPLES = PYTHON_DIR / "examples"
 
-sys.path.insert(0, str(PYTHON_DIR))
+# The tests use the installed package (run-tests.sh installs it with pip),
+# never the checkout: an import from the source tree would hide a packaging
+# mistake.
+import mfnav_client  # noqa: E402
+
+if Path(mfnav_client.__file__).resolve().parent == PYTHON_DIR / "mfnav_client":
+    raise RuntimeError(
+        "mfnav_client was imported from the source tree, not the installed package: "
+        "run the tests with clients/python/run-tests.sh"
+    )
 
 
 def rust_bin(name: str) -> str:

@@ -3,10 +3,8 @@
 import json
 import sys
 import time
-from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from mfnav_client import LaserScan, PoseEstimate, Subscriber, WaitLoop, open_node  # noqa: E402
+from mfnav_client import LaserScan, PoseEstimate, Subscriber, WaitLoop, open_node
 
 ns = sys.argv[1]
 node = open_node("py-observer")

@@ -1,6 +1,0 @@
-"""Lets the examples run from a checkout without installing the package."""
-
-import sys
-from pathlib import Path
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
