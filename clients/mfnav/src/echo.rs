@@ -19,6 +19,53 @@ pub struct EchoArgs {
     /// Stop after this many samples.
     #[arg(long)]
     count: Option<u64>,
+    /// Print only these fields (repeatable): a dotted path into the sample
+    /// as `--json` shows it, array elements by index (`pose.x`,
+    /// `covariance.0`, `waypoints.2.corrected`).
+    #[arg(long = "field", value_name = "PATH")]
+    fields: Vec<String>,
+}
+
+/// The value at a dotted `path` of `v` (`None` when there is none).
+fn select<'a>(v: &'a Value, path: &str) -> Option<&'a Value> {
+    path.split('.').try_fold(v, |v, key| match v {
+        Value::Object(map) => map.get(key),
+        Value::Array(items) => key.parse::<usize>().ok().and_then(|i| items.get(i)),
+        _ => None,
+    })
+}
+
+/// The sample restricted to `fields`: an object of path -> value for
+/// `--json`, the values separated by spaces for text; a path the sample
+/// does not have is an error naming it and the fields it has.
+fn project(v: &Value, fields: &[String], json: bool) -> anyhow::Result<String> {
+    let mut picked = Vec::with_capacity(fields.len());
+    for f in fields {
+        let Some(x) = select(v, f) else {
+            let top: Vec<&str> = v
+                .as_object()
+                .map(|m| m.keys().map(String::as_str).collect())
+                .unwrap_or_default();
+            bail!(
+                "no field {f:?} in the sample; its fields: {}",
+                top.join(", ")
+            );
+        };
+        picked.push((f.clone(), x.clone()));
+    }
+    Ok(if json {
+        Value::Object(picked.into_iter().collect()).to_string()
+    } else {
+        // In the order asked for.
+        picked
+            .iter()
+            .map(|(_, x)| match x {
+                Value::String(s) => s.clone(),
+                other => other.to_string(),
+            })
+            .collect::<Vec<_>>()
+            .join(" ")
+    })
 }
 
 fn pose_json(p: &Pose2D) -> Value {
@@ -136,18 +183,27 @@ fn echo<M: Render>(stack: &Stack, args: &EchoArgs) -> anyhow::Result<()> {
     let limit = args.count.unwrap_or(u64::MAX);
     // Late joiners get the history of topics that keep one (waypoints, status).
     let handle = |printed: &mut u64| -> anyhow::Result<bool> {
+        let mut bad_field = None;
         sub.drain(|m| {
-            if *printed >= limit {
+            if *printed >= limit || bad_field.is_some() {
                 return;
             }
             let v = m.render();
-            if args.json {
+            if !args.fields.is_empty() {
+                match project(&v, &args.fields, args.json) {
+                    Ok(line) => println!("{line}"),
+                    Err(e) => bad_field = Some(e),
+                }
+            } else if args.json {
                 println!("{v}");
             } else {
                 println!("{}", text_line(&v));
             }
             *printed += 1;
         })?;
+        if let Some(e) = bad_field {
+            return Err(e);
+        }
         Ok(*printed >= limit)
     };
     if handle(&mut printed)? {
@@ -217,6 +273,36 @@ pub struct HzArgs {
     /// Stop after this many reports.
     #[arg(long)]
     count: Option<u64>,
+    /// One JSON object per report instead of text.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Statistics of the intervals between consecutive samples' stamps, ms.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Intervals {
+    min: f64,
+    mean: f64,
+    max: f64,
+    std: f64,
+}
+
+fn interval_stats(stamps: &[u64]) -> Option<Intervals> {
+    let d: Vec<f64> = stamps
+        .windows(2)
+        .map(|w| (w[1] as f64 - w[0] as f64) * 1e-6)
+        .collect();
+    if d.is_empty() {
+        return None;
+    }
+    let mean = d.iter().sum::<f64>() / d.len() as f64;
+    let var = d.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / d.len() as f64;
+    Some(Intervals {
+        min: d.iter().copied().fold(f64::INFINITY, f64::min),
+        mean,
+        max: d.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+        std: var.sqrt(),
+    })
 }
 
 fn hz<M: Message>(stack: &Stack, args: &HzArgs) -> anyhow::Result<()> {
@@ -226,33 +312,46 @@ fn hz<M: Message>(stack: &Stack, args: &HzArgs) -> anyhow::Result<()> {
     let input = waits.input(sub.listener(), None);
     let window = std::time::Duration::from_secs_f64(args.window.max(0.01));
     let timer = waits.timer(window);
-    let (mut n, mut first_stamp, mut last_stamp) = (0u64, None::<u64>, 0u64);
+    let mut stamps: Vec<u64> = Vec::new();
     let mut reports = 0u64;
     let mut since = std::time::Instant::now();
     waits.try_run(|event| -> anyhow::Result<Control> {
         if event == LoopEvent::Ready(input) {
-            sub.drain(|m| {
-                n += 1;
-                let s = m.header().stamp_ns;
-                first_stamp.get_or_insert(s);
-                last_stamp = s;
-            })?;
+            sub.drain(|m| stamps.push(m.header().stamp_ns))?;
         }
         if event != LoopEvent::Timer(timer) {
             return Ok(Control::Continue);
         }
         let wall = since.elapsed().as_secs_f64();
-        let stamped = first_stamp
-            .filter(|_| n > 1)
-            .map(|f| (n - 1) as f64 / ((last_stamp.saturating_sub(f)) as f64 * 1e-9).max(1e-9));
-        println!(
-            "{}: {:.1} Hz wall, {} by stamps, {n} samples in {wall:.2} s, {} malformed dropped",
-            sub.service(),
-            n as f64 / wall,
-            stamped.map_or("-".to_string(), |r| format!("{r:.1} Hz")),
-            sub.dropped()
-        );
-        (n, first_stamp, since) = (0, None, std::time::Instant::now());
+        let n = stamps.len();
+        let intervals = interval_stats(&stamps);
+        let stamped = intervals.filter(|i| i.mean > 0.0).map(|i| 1000.0 / i.mean);
+        if args.json {
+            let v = json!({
+                "service": sub.service(), "samples": n, "wall_s": wall,
+                "hz_wall": n as f64 / wall, "hz_stamps": stamped,
+                "interval_ms": intervals.map(|i| json!({
+                    "min": i.min, "mean": i.mean, "max": i.max, "std": i.std})),
+                "malformed_dropped": sub.dropped(),
+            });
+            println!("{v}");
+        } else {
+            let spread = intervals.map_or(String::new(), |i| {
+                format!(
+                    "; intervals min {:.2} mean {:.2} max {:.2} std {:.2} ms",
+                    i.min, i.mean, i.max, i.std
+                )
+            });
+            println!(
+                "{}: {:.1} Hz wall, {} by stamps, {n} samples in {wall:.2} s{spread}, {} malformed dropped",
+                sub.service(),
+                n as f64 / wall,
+                stamped.map_or("-".to_string(), |r| format!("{r:.1} Hz")),
+                sub.dropped()
+            );
+        }
+        stamps.clear();
+        since = std::time::Instant::now();
         reports += 1;
         Ok(if args.count.is_some_and(|c| reports >= c) {
             Control::Stop
@@ -268,4 +367,35 @@ pub fn run_hz(args: HzArgs) -> anyhow::Result<()> {
     let topic = parse_topic(&args.topic)?;
     let stack = Stack::open(&args.namespace, "mfnav-hz")?;
     with_message_type!(topic, M => hz::<M>(&stack, &args))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fields_are_selected_by_path() {
+        let v = json!({"seq": 3, "pose": {"x": 1.5, "y": -2.0}, "covariance": [1.0, 2.0],
+                       "state": "Driving"});
+        let f = |paths: &[&str], json| {
+            let paths: Vec<String> = paths.iter().map(|p| p.to_string()).collect();
+            project(&v, &paths, json)
+        };
+        assert_eq!(f(&["pose.x", "covariance.1"], false).unwrap(), "1.5 2.0");
+        assert_eq!(f(&["state"], false).unwrap(), "Driving");
+        let picked: Value = serde_json::from_str(&f(&["seq", "pose.y"], true).unwrap()).unwrap();
+        assert_eq!(picked, json!({"seq": 3, "pose.y": -2.0}));
+        let e = f(&["pose.z"], false).unwrap_err().to_string();
+        assert!(e.contains("pose.z") && e.contains("covariance"), "{e}");
+        assert!(f(&["covariance.7"], false).is_err());
+    }
+
+    #[test]
+    fn interval_statistics() {
+        assert_eq!(interval_stats(&[5]), None);
+        let i = interval_stats(&[0, 25_000_000, 50_000_000, 80_000_000]).unwrap();
+        assert!((i.min - 25.0).abs() < 1e-9 && (i.max - 30.0).abs() < 1e-9);
+        assert!((i.mean - 80.0 / 3.0).abs() < 1e-9);
+        assert!(i.std > 2.0 && i.std < 2.5, "{i:?}");
+    }
 }
