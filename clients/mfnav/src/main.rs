@@ -16,6 +16,7 @@
 mod echo;
 mod faults;
 mod launch;
+mod list;
 
 use clap::{Parser, Subcommand};
 
@@ -38,6 +39,10 @@ enum Command {
     Echo(echo::EchoArgs),
     /// Print a topic's rate.
     Hz(echo::HzArgs),
+    /// List the services of a namespace: type, publishers, subscribers, rate.
+    List(list::ListArgs),
+    /// Describe one service: type, ports, buffers, rate.
+    Info(list::InfoArgs),
     /// Start a whole stack from a deploy descriptor and supervise it.
     Up(launch::UpArgs),
     /// Reproduce the paper's experiment in-process: many trials, feedback on and off.
@@ -106,6 +111,8 @@ fn main() -> anyhow::Result<std::process::ExitCode> {
         }
         Command::Echo(args) => echo::run(args).map(|()| std::process::ExitCode::SUCCESS),
         Command::Hz(args) => echo::run_hz(args).map(|()| std::process::ExitCode::SUCCESS),
+        Command::List(args) => list::run_list(args).map(|()| std::process::ExitCode::SUCCESS),
+        Command::Info(args) => list::run_info(args).map(|()| std::process::ExitCode::SUCCESS),
         Command::Up(args) => launch::run(args),
         Command::Experiment(args) => {
             mfnav_experiment::run_cli(&args, &mut std::io::stdout().lock())?;

@@ -124,3 +124,79 @@ fn a_dash_output_is_standard_output() {
         "a file named `-` was written"
     );
 }
+
+/// `mfnav list` and `mfnav info` as separate processes, against odometry
+/// and a topic of one's own that this test publishes over real shared
+/// memory (100 Hz for as long as the commands run).
+#[test]
+fn list_and_info_show_type_ports_and_rate() {
+    use ipc_types::{Odometry, Topic};
+    use std::sync::atomic::{AtomicBool, Ordering};
+    let ns = mfnav_testkit::unique_namespace("cli-list");
+    let stop = std::sync::Arc::new(AtomicBool::new(false));
+    let publisher = {
+        let (ns, stop) = (ns.clone(), stop.clone());
+        std::thread::spawn(move || {
+            let stack = mfnav_plumbing::Stack::open(&ns, "test-publisher").unwrap();
+            let odom = stack.publisher::<Odometry>().unwrap();
+            let own = stack
+                .publisher_on::<Odometry>(&format!("{ns}/wheel_odom"), Topic::Scan)
+                .unwrap();
+            let mut k = 0u64;
+            while !stop.load(Ordering::SeqCst) {
+                k += 1;
+                for p in [&odom, &own] {
+                    p.publish_with(|m| m.header.stamp_ns = k * 10_000_000)
+                        .unwrap();
+                }
+                std::thread::sleep(std::time::Duration::from_millis(10));
+            }
+        })
+    };
+    std::thread::sleep(std::time::Duration::from_millis(300));
+    let run = |args: &[&str]| {
+        let out = Command::new(MFNAV)
+            .args(args)
+            .args(["--namespace", &ns])
+            .output()
+            .expect("mfnav runs");
+        (
+            out.status,
+            String::from_utf8_lossy(&out.stdout).into_owned(),
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+        )
+    };
+    let (status, listed, err) = run(&["list", "--json", "--window", "1"]);
+    let (info_status, info, _) = run(&["info", "wheel_odom", "--window", "0.5"]);
+    let (missing_status, _, missing) = run(&["info", "nope", "--window", "0"]);
+    stop.store(true, Ordering::SeqCst);
+    publisher.join().unwrap();
+
+    assert!(status.success(), "{err}");
+    let rows: Vec<serde_json::Value> = listed
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    let topics: Vec<&str> = rows.iter().map(|r| r["topic"].as_str().unwrap()).collect();
+    assert_eq!(topics, ["odom", "wheel_odom"], "{listed}");
+    for r in &rows {
+        assert_eq!(r["type"], "mfnav::Odometry.v1", "{r}");
+        assert_eq!(r["publishers"], 1, "{r}");
+        assert_eq!(r["subscribers"], 0, "{r}");
+        // About 100 Hz; a lost or doubled count would be far off.
+        let hz = r["rate_hz"].as_f64().expect("a measured rate");
+        assert!((30.0..200.0).contains(&hz), "{r}");
+    }
+    assert!(info_status.success());
+    assert!(
+        info.contains(&format!("service:      {ns}/wheel_odom"))
+            && info.contains("mfnav::Odometry.v1")
+            && info.contains("publishers:   1 (at most 2)"),
+        "{info}"
+    );
+    assert!(!missing_status.success());
+    assert!(
+        missing.contains("no service") && missing.contains("wheel_odom"),
+        "{missing}"
+    );
+}

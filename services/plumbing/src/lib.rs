@@ -30,7 +30,9 @@ mod wait;
 
 pub use error::PlumbingError;
 pub use lockstep::{Answer, AnswerWait};
-pub use ports::{Drained, Publisher, Received, Stack, Subscriber, list_services};
+pub use ports::{
+    Drained, Publisher, Received, ServiceInfo, Stack, Subscriber, list_services, service_infos,
+};
 pub use process::{ChildProcess, SpawnOptions, allowed_cpus, describe_exit, pin_to};
 pub use throttle::Throttle;
 pub use wait::{Control, LoopEvent, LoopExit, WaitLoop};

@@ -263,6 +263,84 @@ pub fn list_services(namespace: &str) -> Result<Vec<String>, PlumbingError> {
     Ok(names)
 }
 
+/// What `mfnav list` shows of one publish-subscribe service.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ServiceInfo {
+    /// The service name, `<namespace>/<topic>`.
+    pub name: String,
+    /// The part after the namespace.
+    pub topic: String,
+    /// The payload's versioned type name (`mfnav::LaserScan.v1`).
+    pub type_name: String,
+    /// Bytes per sample.
+    pub payload_size: usize,
+    /// Samples a subscriber holds before the oldest is overwritten.
+    pub subscriber_buffer: usize,
+    /// Samples a late subscriber receives.
+    pub history: usize,
+    /// Publishers allowed at once.
+    pub max_publishers: usize,
+    /// Subscribers allowed at once.
+    pub max_subscribers: usize,
+    /// Processes (nodes) that have the service open.
+    pub nodes: usize,
+    /// Publishers now: the notifiers of the paired event service (every
+    /// publisher of the stack and of its Python client has one).
+    pub publishers: Option<usize>,
+    /// Subscribers now: the listeners of the paired event service.
+    pub subscribers: Option<usize>,
+}
+
+/// The publish-subscribe services of `stack`'s namespace that exist now, by
+/// name, with their settings and port counts. Opens nothing of the data
+/// path (the counts come from the paired event services, opened by
+/// `stack`'s node and closed again).
+pub fn service_infos(stack: &Stack) -> Result<Vec<ServiceInfo>, PlumbingError> {
+    let prefix = format!("{}/", stack.namespace());
+    let mut infos = Vec::new();
+    <ipc::Service as iceoryx2::service::Service>::list(Config::global_config(), |s| {
+        let name = s.static_details.name().to_string();
+        let is_pubsub = matches!(
+            s.static_details.messaging_pattern(),
+            iceoryx2::service::static_config::messaging_pattern::MessagingPattern::PublishSubscribe(
+                _
+            )
+        );
+        if !name.starts_with(&prefix) || !is_pubsub {
+            return CallbackProgression::Continue;
+        }
+        let ps = s.static_details.publish_subscribe();
+        let payload = &ps.message_type_details().payload;
+        infos.push(ServiceInfo {
+            topic: name[prefix.len()..].to_string(),
+            name,
+            type_name: payload.type_name().to_string(),
+            payload_size: payload.size(),
+            subscriber_buffer: ps.subscriber_max_buffer_size(),
+            history: ps.history_size(),
+            max_publishers: ps.max_publishers(),
+            max_subscribers: ps.max_subscribers(),
+            nodes: s.dynamic_details.as_ref().map_or(0, |d| d.nodes.len()),
+            publishers: None,
+            subscribers: None,
+        });
+        CallbackProgression::Continue
+    })
+    .map_err(|e| PlumbingError::Wait(format!("cannot list services: {e:?}")))?;
+    infos.sort_by(|a, b| a.name.cmp(&b.name));
+    for info in &mut infos {
+        let Ok(name) = ServiceName::new(&info.name) else {
+            continue;
+        };
+        if let Ok(event) = stack.node().service_builder(&name).event().open() {
+            let d = event.dynamic_config();
+            info.publishers = Some(d.number_of_notifiers());
+            info.subscribers = Some(d.number_of_listeners());
+        }
+    }
+    Ok(infos)
+}
+
 /// A typed publisher with its paired notifier.
 pub struct Publisher<M: Message> {
     service: String,
