@@ -188,6 +188,52 @@ pub fn resolve_binary(binary: &str, bin_dir: &Path) -> Option<PathBuf> {
     })
 }
 
+/// Where the processes' programs come from: binaries in a folder (or on
+/// `PATH`), and optionally a multi-call program that runs the built-in
+/// processes itself (an installed `mfnav` holds the stack's processes, so
+/// that one installed binary is a whole stack).
+#[derive(Debug, Clone, Copy)]
+pub struct Programs<'a> {
+    /// Folder searched first for a process's binary.
+    pub bin_dir: &'a Path,
+    /// The multi-call program, used for a built-in process whose binary is
+    /// not in `bin_dir`.
+    pub multi_call: Option<MultiCall<'a>>,
+}
+
+/// A program that runs other processes: `exe subcommand NAME ARGS...`.
+#[derive(Debug, Clone, Copy)]
+pub struct MultiCall<'a> {
+    /// The program.
+    pub exe: &'a Path,
+    /// Its subcommand that runs a process.
+    pub subcommand: &'a str,
+    /// The binary names it can run.
+    pub processes: &'a [&'a str],
+}
+
+impl Programs<'_> {
+    /// The command line prefix that runs `binary`: its path in `bin_dir`,
+    /// else the multi-call program for a built-in, else its path on `PATH`;
+    /// `None` when it is nowhere.
+    pub fn resolve(&self, binary: &str) -> Option<Vec<String>> {
+        let beside = self.bin_dir.join(binary);
+        if Path::new(binary).components().count() == 1 && beside.is_file() {
+            return Some(vec![beside.display().to_string()]);
+        }
+        if let Some(m) = self.multi_call
+            && m.processes.contains(&binary)
+        {
+            return Some(vec![
+                m.exe.display().to_string(),
+                m.subcommand.to_string(),
+                binary.to_string(),
+            ]);
+        }
+        resolve_binary(binary, self.bin_dir).map(|b| vec![b.display().to_string()])
+    }
+}
+
 /// True when `path` has an execute bit set.
 fn is_executable(path: &Path) -> bool {
     use std::os::unix::fs::PermissionsExt;
@@ -221,9 +267,24 @@ fn substitute(arg: &str, d: &Descriptor, base: &Path) -> String {
 /// so that no argument parser takes it for an option. Call after
 /// [`validate`].
 pub fn command_line(d: &Descriptor, p: &ProcessSpec, base: &Path, bin_dir: &Path) -> Vec<String> {
-    let binary = resolve_binary(&p.binary, bin_dir)
-        .map_or_else(|| p.binary.clone(), |b| b.display().to_string());
-    let mut command = vec![binary, "--namespace".into(), d.namespace.clone()];
+    let programs = Programs {
+        bin_dir,
+        multi_call: None,
+    };
+    command_line_with(d, p, base, &programs)
+}
+
+/// [`command_line`] with the programs of `programs`.
+pub fn command_line_with(
+    d: &Descriptor,
+    p: &ProcessSpec,
+    base: &Path,
+    programs: &Programs<'_>,
+) -> Vec<String> {
+    let mut command = programs
+        .resolve(&p.binary)
+        .unwrap_or_else(|| vec![p.binary.clone()]);
+    command.extend(["--namespace".into(), d.namespace.clone()]);
     if let Some(c) = &p.config {
         command.push("--config".into());
         command.push(base.join(c).display().to_string());
@@ -245,6 +306,16 @@ pub fn command_line(d: &Descriptor, p: &ProcessSpec, base: &Path, bin_dir: &Path
 /// Checks a parsed descriptor; returns every problem found (empty: valid).
 /// `base` is the descriptor's folder, `bin_dir` where binaries are looked up.
 pub fn validate(d: &Descriptor, base: &Path, bin_dir: &Path) -> Vec<String> {
+    let programs = Programs {
+        bin_dir,
+        multi_call: None,
+    };
+    validate_with(d, base, &programs)
+}
+
+/// [`validate`] with the programs of `programs`.
+pub fn validate_with(d: &Descriptor, base: &Path, programs: &Programs<'_>) -> Vec<String> {
+    let bin_dir = programs.bin_dir;
     let mut problems = Vec::new();
     if let Err(e) = ipc_types::validate_namespace(&d.namespace) {
         problems.push(format!("namespace: {e}"));
@@ -273,17 +344,17 @@ pub fn validate(d: &Descriptor, base: &Path, bin_dir: &Path) -> Vec<String> {
             check_topic(&format!("process {:?} publishes", p.name), t, &mut problems);
             published.insert(t);
         }
-        match resolve_binary(&p.binary, bin_dir) {
+        match programs.resolve(&p.binary) {
             None => problems.push(format!(
                 "process {:?}: binary {:?} not found in {} or on PATH (build it with `cargo build --release --bins`)",
                 p.name,
                 p.binary,
                 bin_dir.display()
             )),
-            Some(b) if !is_executable(&b) => problems.push(format!(
+            Some(b) if !is_executable(Path::new(&b[0])) => problems.push(format!(
                 "process {:?}: {} is not executable (no execute permission)",
                 p.name,
-                b.display()
+                b[0]
             )),
             Some(_) => {}
         }

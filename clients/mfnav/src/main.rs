@@ -74,6 +74,20 @@ enum MapCommand {
 
 fn main() -> anyhow::Result<std::process::ExitCode> {
     mfnav_plumbing::default_sigpipe();
+    // `mfnav run-process NAME ARGS...`: one of the stack's processes, for
+    // `mfnav up` where its binary is not installed beside this one. Before
+    // clap: the arguments are the process's own.
+    let mut argv = std::env::args_os();
+    if argv.nth(1).is_some_and(|a| a == launch::RUN_PROCESS) {
+        let Some(name) = argv.next() else {
+            anyhow::bail!(
+                "mfnav {}: which process? ({})",
+                launch::RUN_PROCESS,
+                launch::BUILTIN_PROCESSES.join(", ")
+            );
+        };
+        return launch::run_builtin(&name.to_string_lossy(), argv.collect());
+    }
     let cli = Cli::parse();
     let default_level = match &cli.command {
         Command::Up(a) if a.quiet() => "warn",

@@ -7,8 +7,11 @@
 //!   ground-truth stamps) from the times its samples arrive.
 //! * [`urg`]: a SCIP scan as a stack `LaserScan`, and a simulated scan as
 //!   the distances a UTM-30LX sends.
+//! * [`sim_driver`]: the whole `mfnav-sim-driver` process as a function, so
+//!   that `mfnav` can run it too (an installed stack has one binary).
 
 #![forbid(unsafe_code)]
 
 pub mod clock;
+pub mod sim_driver;
 pub mod urg;

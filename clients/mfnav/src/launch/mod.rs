@@ -4,6 +4,7 @@
 mod managed;
 mod monitor;
 mod report;
+pub mod shipped;
 mod supervisor;
 
-pub use supervisor::{UpArgs, run};
+pub use supervisor::{BUILTIN_PROCESSES, RUN_PROCESS, UpArgs, run, run_builtin};

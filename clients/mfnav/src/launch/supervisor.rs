@@ -8,6 +8,7 @@
 use super::managed::{Check, Managed};
 use super::monitor::RunMonitor;
 use super::report::{Report, RunFacts};
+use super::shipped;
 use anyhow::{Context, bail};
 use ipc_types::{GroundTruth, NavState, NavStatus, PoseEstimate, RunExit, Topic, WaypointStates};
 use mfnav_deploy::{self as descriptor, ClockMode, Descriptor};
@@ -19,7 +20,10 @@ use std::time::{Duration, Instant};
 /// Arguments of `mfnav up`.
 #[derive(clap::Args, Debug)]
 pub struct UpArgs {
-    /// Deploy descriptor (default: deploy/fmt-course.toml, the paper's course).
+    /// Deploy descriptor: a file, or the name of a shipped one
+    /// (`fmt-course-realtime`, `urg-sim`, ...). Default: deploy/fmt-course.toml
+    /// of the working directory, else the shipped fmt-course (the paper's
+    /// course), which an installed `mfnav` carries.
     descriptor: Option<PathBuf>,
     /// Mutual feedback on or off (overrides the descriptor).
     #[arg(long, value_parser = ["on", "off"])]
@@ -62,19 +66,63 @@ struct Plan {
     procs: Vec<Managed>,
 }
 
-/// Finds the descriptor: the given path, else deploy/fmt-course.toml from the
-/// working directory or from the repository the binary was built in.
+/// Finds the descriptor: the given file; a shipped descriptor by name when
+/// no such file exists; with none given, deploy/fmt-course.toml of the
+/// working directory, else the shipped one. Shipped descriptors (and the
+/// worlds and configuration they name) are written out by
+/// [`shipped::materialise`]; the build tree is never looked at, so an
+/// installed binary behaves the same wherever its sources went.
 fn find_descriptor(given: Option<PathBuf>) -> anyhow::Result<PathBuf> {
-    if let Some(p) = given {
-        return Ok(p);
+    let shipped_file = |name: &str| -> anyhow::Result<Option<PathBuf>> {
+        match shipped::descriptor(name) {
+            Some(file) => Ok(Some(shipped::materialise()?.join(file))),
+            None => Ok(None),
+        }
+    };
+    match given {
+        Some(p) if p.exists() => Ok(p),
+        Some(p) => {
+            let name = p.to_string_lossy();
+            shipped_file(&name)?.with_context(|| {
+                let names: Vec<&str> = shipped::descriptors().collect();
+                format!(
+                    "{}: no such file, and not a shipped descriptor ({})",
+                    p.display(),
+                    names.join(", ")
+                )
+            })
+        }
+        None => {
+            let local = PathBuf::from("deploy/fmt-course.toml");
+            if local.is_file() {
+                return Ok(local);
+            }
+            Ok(shipped_file("fmt-course")?.expect("fmt-course is shipped"))
+        }
     }
-    let candidates = [
-        PathBuf::from("deploy/fmt-course.toml"),
-        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../deploy/fmt-course.toml"),
-    ];
-    candidates.into_iter().find(|p| p.is_file()).context(
-        "no descriptor given and deploy/fmt-course.toml not found; pass one: mfnav up DESCRIPTOR",
-    )
+}
+
+/// The subcommand of `mfnav` that runs one of the stack's processes
+/// (hidden; `mfnav up` uses it when the process's own binary is not beside
+/// `mfnav`, as after `cargo install --path clients/mfnav`).
+pub const RUN_PROCESS: &str = "run-process";
+
+/// The processes `mfnav` carries: those of the default descriptor.
+pub const BUILTIN_PROCESSES: &[&str] = &["mfnav-estimator", "mfnav-navigator", "mfnav-sim-driver"];
+
+/// Runs built-in process `name` with `args` (its own arguments, without
+/// the program name).
+pub fn run_builtin(name: &str, args: Vec<std::ffi::OsString>) -> anyhow::Result<ExitCode> {
+    let argv = std::iter::once(std::ffi::OsString::from(name)).chain(args);
+    match name {
+        "mfnav-estimator" => mfnav_estimator::run_from(argv),
+        "mfnav-navigator" => mfnav_navigator::run_from(argv),
+        "mfnav-sim-driver" => mfnav_drivers::sim_driver::run_from(argv),
+        other => anyhow::bail!(
+            "{other}: not a process mfnav carries ({})",
+            BUILTIN_PROCESSES.join(", ")
+        ),
+    }
 }
 
 impl Plan {
@@ -98,7 +146,16 @@ impl Plan {
         if let Some(ns) = &args.namespace {
             d.namespace = ns.clone();
         }
-        let problems = descriptor::validate(&d, &base, &bin_dir);
+        let exe = std::env::current_exe()?;
+        let programs = descriptor::Programs {
+            bin_dir: &bin_dir,
+            multi_call: Some(descriptor::MultiCall {
+                exe: &exe,
+                subcommand: RUN_PROCESS,
+                processes: BUILTIN_PROCESSES,
+            }),
+        };
+        let problems = descriptor::validate_with(&d, &base, &programs);
         if !problems.is_empty() {
             return Err(descriptor::DescriptorError::Invalid {
                 path: path.display().to_string(),
@@ -112,7 +169,7 @@ impl Plan {
             .map(|p| {
                 Managed::new(
                     p.clone(),
-                    descriptor::command_line(&d, p, &base, &bin_dir),
+                    descriptor::command_line_with(&d, p, &base, &programs),
                     args.quiet,
                 )
             })
