@@ -8,6 +8,7 @@ import math
 import time
 
 from conftest import REPO, START, WORLD, python_example, rust_bin, unique_namespace
+import mfnav_client
 from mfnav_client import GroundTruth, NavStatus, PoseEstimate, Subscriber, WaitLoop, open_node
 
 
@@ -52,11 +53,17 @@ def follow(ns, seconds, waypoints_wanted):
     return active, worst, at_waypoints, seen
 
 
-def run(procs, descriptor, robot_args, ns):
-    up = procs("mfnav up", [rust_bin("mfnav"), "up", REPO / "deploy" / descriptor,
-                            "--namespace", ns, "--quiet"])
+def run(procs, descriptor, robot_args, ns, mfnav=None, env=None, world=WORLD):
+    """``mfnav up DESCRIPTOR`` (the workspace's binary unless ``mfnav`` is
+    given, with ``env``) and the Python robot beside it on ``world``."""
+    up = procs("mfnav up", [mfnav or rust_bin("mfnav"), "up", descriptor,
+                            "--namespace", ns, "--quiet"], env=env)
+    map_yaml = world / "map.yaml"
+    end = time.monotonic() + 60
+    while not map_yaml.exists() and time.monotonic() < end:
+        time.sleep(0.1)
     robot = procs("robot_driver", python_example("robot_driver.py")
-                  + ["--namespace", ns, "--map", WORLD / "map.yaml"] + robot_args)
+                  + ["--namespace", ns, "--map", map_yaml] + robot_args)
     assert robot.wait_for_line(lambda l: l == "ready", 60), "the Python robot did not start"
     # Waypoint 3 is about 35 s into the course.
     active, worst, at_waypoints, seen = follow(ns, 90, 3)
@@ -74,8 +81,35 @@ def run(procs, descriptor, robot_args, ns):
 
 
 def test_the_python_robot_drives_the_stack(procs):
-    run(procs, "external-driver.toml", ["--start", START], unique_namespace("ext-robot"))
+    run(procs, REPO / "deploy" / "external-driver.toml", ["--start", START],
+        unique_namespace("ext-robot"))
 
 
 def test_the_python_lidar_on_the_stack_simulator(procs):
-    run(procs, "external-lidar.toml", ["--scan-only"], unique_namespace("ext-lidar"))
+    run(procs, REPO / "deploy" / "external-lidar.toml", ["--scan-only"],
+        unique_namespace("ext-lidar"))
+
+
+def test_the_python_robot_drives_an_installed_stack(procs, tmp_path):
+    """The new user's walk: ``cargo install --path clients/mfnav`` (one
+    binary, the shipped descriptors inside), this package installed with pip
+    (the test runner's venv), and the example beside ``mfnav up
+    external-driver`` run from an empty folder with nothing of the build on
+    the search path."""
+    import os
+    import subprocess
+    prefix = tmp_path / "prefix"
+    target = os.environ.get("CARGO_TARGET_DIR", str(REPO / "target"))
+    subprocess.run(
+        ["cargo", "install", "--locked", "--debug", "--path", "clients/mfnav",
+         "--root", prefix],
+        cwd=REPO, env={**os.environ, "CARGO_TARGET_DIR": target}, check=True,
+        capture_output=True,
+    )
+    assert sorted(p.name for p in (prefix / "bin").iterdir()) == ["mfnav"]
+    cache = tmp_path / "cache"
+    env = {"PATH": "/usr/bin:/bin", "HOME": str(tmp_path), "XDG_CACHE_HOME": str(cache)}
+    version = mfnav_client.__version__
+    world = cache / "mfnav" / version / "deploy" / "worlds" / "fmt-course"
+    run(procs, "external-driver", ["--start", START], unique_namespace("ext-installed"),
+        mfnav=prefix / "bin" / "mfnav", env=env, world=world)
