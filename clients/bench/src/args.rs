@@ -121,10 +121,10 @@ pub struct BenchArgs {
     #[arg(long, value_enum, default_value_t = Sched::Other)]
     pub pipeline_sched: Sched,
     /// Recorded pipeline time per particle count, seconds [default: 30; quick: 3].
-    #[arg(long)]
+    #[arg(long = "pipeline-s", alias = "pipeline-seconds")]
     pub pipeline_seconds: Option<f64>,
     /// Pipeline warm-up per particle count, seconds [default: 2; quick: 1].
-    #[arg(long)]
+    #[arg(long = "pipeline-warmup-s", alias = "pipeline-warmup-seconds")]
     pub pipeline_warmup_seconds: Option<f64>,
     /// Write the results as JSON.
     #[arg(long)]

@@ -53,7 +53,7 @@ fn row(fault: &str, expected: &str) -> Row {
     }
 }
 
-/// `mfnav up DESCRIPTOR --namespace NS --report R` started as a child
+/// `mfnav up DESCRIPTOR --namespace NS --json R` started as a child
 /// (stderr to a file); returns it with the report and stderr paths.
 fn spawn_up(
     env: &Env,
@@ -66,7 +66,7 @@ fn spawn_up(
     let mut cmd = Command::new(env.bin("mfnav"));
     cmd.arg("up")
         .arg(descriptor)
-        .args(["--namespace", ns, "--quiet", "--report"])
+        .args(["--namespace", ns, "--quiet", "--json"])
         .arg(&report)
         .args(extra)
         .env("RUST_LOG", "info");

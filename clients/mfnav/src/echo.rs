@@ -268,7 +268,7 @@ pub struct HzArgs {
     #[arg(long, default_value = DEFAULT_NAMESPACE)]
     namespace: String,
     /// Seconds per report.
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long = "window-s", alias = "window", default_value_t = 1.0)]
     window: f64,
     /// Stop after this many reports.
     #[arg(long)]

@@ -15,7 +15,7 @@ pub struct ListArgs {
     #[arg(long, default_value = DEFAULT_NAMESPACE)]
     namespace: String,
     /// Seconds over which each topic's rate is measured (0: no rates).
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long = "window-s", alias = "window", default_value_t = 1.0)]
     window: f64,
     /// One JSON object per service instead of a table.
     #[arg(long)]
@@ -32,7 +32,7 @@ pub struct InfoArgs {
     #[arg(long, default_value = DEFAULT_NAMESPACE)]
     namespace: String,
     /// Seconds over which the rate is measured (0: no rate).
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long = "window-s", alias = "window", default_value_t = 1.0)]
     window: f64,
     /// A JSON object instead of text.
     #[arg(long)]

@@ -166,9 +166,9 @@ fn list_and_info_show_type_ports_and_rate() {
             String::from_utf8_lossy(&out.stderr).into_owned(),
         )
     };
-    let (status, listed, err) = run(&["list", "--json", "--window", "1"]);
-    let (info_status, info, _) = run(&["info", "wheel_odom", "--window", "0.5"]);
-    let (missing_status, _, missing) = run(&["info", "nope", "--window", "0"]);
+    let (status, listed, err) = run(&["list", "--json", "--window-s", "1"]);
+    let (info_status, info, _) = run(&["info", "wheel_odom", "--window-s", "0.5"]);
+    let (missing_status, _, missing) = run(&["info", "nope", "--window-s", "0"]);
     stop.store(true, Ordering::SeqCst);
     publisher.join().unwrap();
 
@@ -199,4 +199,72 @@ fn list_and_info_show_type_ports_and_rate() {
         missing.contains("no service") && missing.contains("wheel_odom"),
         "{missing}"
     );
+}
+
+/// One spelling per concept, in every command's `--help`: a duration says
+/// its unit (`-s` or `-ms`), a result file is `-o/--output`, `--json`,
+/// `--markdown`, `--plot` or `--<what>-out`, never `--out` or `--report`
+/// (those stay as hidden aliases of the old spellings).
+#[test]
+fn flags_spell_units_and_outputs_one_way() {
+    let subcommands: &[&[&str]] = &[
+        &["up"],
+        &["experiment"],
+        &["bench"],
+        &["record"],
+        &["replay"],
+        &["eval-log"],
+        &["eval-suite"],
+        &["faults"],
+        &["echo"],
+        &["hz"],
+        &["list"],
+        &["info"],
+        &["map", "build"],
+    ];
+    let duration_words = [
+        "timeout",
+        "duration",
+        "window",
+        "time-limit",
+        "deadline",
+        "linger",
+        "interval",
+        "delay",
+        "idle",
+        "resend",
+        "seconds",
+    ];
+    let mut bad = Vec::new();
+    for sub in subcommands {
+        let out = Command::new(MFNAV)
+            .args(*sub)
+            .arg("--help")
+            .output()
+            .expect("mfnav runs");
+        let help = String::from_utf8_lossy(&out.stdout);
+        assert!(out.status.success(), "{sub:?} --help");
+        let flags = help
+            .split_whitespace()
+            .filter(|w| w.starts_with("--"))
+            .map(|w| w.trim_end_matches([',', '.']).to_string());
+        for flag in flags {
+            let name = &flag[2..];
+            if duration_words.iter().any(|w| name.contains(w))
+                && !(name.ends_with("-s") || name.ends_with("-ms"))
+            {
+                bad.push(format!("{sub:?} {flag}: a duration without its unit"));
+            }
+            if name == "out" || name == "report" {
+                bad.push(format!("{sub:?} {flag}: an output spelled the old way"));
+            }
+        }
+    }
+    assert!(bad.is_empty(), "{bad:#?}");
+    // The old spellings still work.
+    let old = Command::new(MFNAV)
+        .args(["hz", "scan", "--window", "0.1", "--count", "0", "--help"])
+        .output()
+        .unwrap();
+    assert!(old.status.success());
 }

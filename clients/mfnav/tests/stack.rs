@@ -43,7 +43,7 @@ fn up(descriptor: &Path, ns: &str, extra: &[&str]) -> (i32, Value, String) {
     let out = Command::new(MFNAV)
         .arg("up")
         .arg(descriptor)
-        .args(["--namespace", ns, "--quiet", "--report"])
+        .args(["--namespace", ns, "--quiet", "--json"])
         .arg(&report)
         .args(extra)
         .output()
@@ -346,7 +346,7 @@ fn a_killed_estimator_is_restarted_and_the_realtime_run_still_finishes() {
     let mut cmd = Command::new(MFNAV);
     cmd.arg("up")
         .arg(&descriptor)
-        .args(["--namespace", &ns, "--report"])
+        .args(["--namespace", &ns, "--json"])
         .arg(&report_path);
     let mut launcher = Child::spawn("launcher", cmd).unwrap();
     // Let the robot get going (the first waypoint is 6 m away), then kill the estimator.

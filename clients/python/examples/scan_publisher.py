@@ -9,7 +9,7 @@ to the stack, and it makes the result checkable: with the same seed the
 estimator sees bit-identical scans, so it must produce bit-identical poses.
 
     # 1. record the scans of a normal run
-    python examples/scan_publisher.py record --namespace NS --out scans.bin
+    python examples/scan_publisher.py record --namespace NS --output scans.bin
     # 2. drive a --no-scan run with them
     python examples/scan_publisher.py publish --namespace NS --scans scans.bin
 
@@ -105,7 +105,7 @@ def main():
     sub = ap.add_subparsers(dest="cmd", required=True)
     r = sub.add_parser("record", help="record the scans of a running stack")
     r.add_argument("--namespace", default=DEFAULT_NAMESPACE)
-    r.add_argument("--out", required=True)
+    r.add_argument("--output", "--out", dest="out", required=True)
     p = sub.add_parser("publish", help="publish one logged scan per ground-truth tick")
     p.add_argument("--namespace", default=DEFAULT_NAMESPACE)
     p.add_argument("--scans", required=True)

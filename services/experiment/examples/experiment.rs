@@ -6,7 +6,7 @@
 //!     [--trials N] [--feedback on|off|both] [--seed S] [--threads T]
 //!     [--map MAP.yaml --waypoints WP.yaml --start X,Y,YAW]
 //!     [--config STACK.toml] [--noise PROFILE] [--noise-profiles FILE]
-//!     [--localization dead-reckoning|lidar-map] [--time-limit S]
+//!     [--localization dead-reckoning|lidar-map] [--time-limit-s S]
 //!     [--json PATH] [--plot PATH.svg] [--markdown PATH] [--quiet]
 //! ```
 use clap::Parser;

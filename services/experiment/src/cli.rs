@@ -76,7 +76,7 @@ pub struct ExperimentArgs {
     pub noise_profiles: PathBuf,
     /// Sim-time limit per trial, seconds (0: from the configuration, whose
     /// 0 means a limit from the course length).
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long = "time-limit-s", alias = "time-limit", default_value_t = 0.0)]
     pub time_limit: f64,
     /// Write the report as JSON here (`-`: standard output, instead of the
     /// tables).

@@ -15,7 +15,7 @@ pub struct MapBuildArgs {
     #[arg(long)]
     pub log: PathBuf,
     /// Map to write (map_server YAML; the PGM image is written beside it).
-    #[arg(long)]
+    #[arg(short = 'o', long = "output", alias = "out")]
     pub out: PathBuf,
     /// Cell size, metres.
     #[arg(long, default_value_t = 0.05)]

@@ -37,8 +37,8 @@ pub struct UpArgs {
     /// Namespace (overrides the descriptor), so stacks can run side by side.
     #[arg(long)]
     namespace: Option<String>,
-    /// Write the run's report as JSON here.
-    #[arg(long)]
+    /// Write the run's report as JSON here (`--report` is the old name).
+    #[arg(long = "json", alias = "report", value_name = "PATH")]
     report: Option<PathBuf>,
     /// No progress lines, only the final table.
     #[arg(long)]
