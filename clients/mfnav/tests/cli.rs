@@ -268,3 +268,23 @@ fn flags_spell_units_and_outputs_one_way() {
         .unwrap();
     assert!(old.status.success());
 }
+
+/// The README's exit-code table lists every run outcome with its code and
+/// report name, so a new outcome cannot go undocumented.
+#[test]
+fn the_readme_documents_every_exit_code() {
+    let readme = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../README.md"))
+        .expect("the README");
+    for e in ipc_types::RunExit::ALL {
+        let code = e.code();
+        let row = readme
+            .lines()
+            .find(|l| l.starts_with(&format!("| {code} |")))
+            .unwrap_or_else(|| panic!("no row for exit code {code} in the README"));
+        assert!(
+            code <= 2 || row.contains(&format!("`{}`", e.as_str())),
+            "exit code {code}: the row does not name `{}`: {row}",
+            e.as_str()
+        );
+    }
+}
