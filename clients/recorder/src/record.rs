@@ -33,6 +33,10 @@ pub struct RecordArgs {
     /// Stop after this many samples in all.
     #[arg(long)]
     pub max_messages: Option<u64>,
+    /// Also write what was recorded as JSON here (`-`: standard output):
+    /// the file, samples per topic, their total, malformed samples dropped.
+    #[arg(long, value_name = "PATH")]
+    pub json: Option<PathBuf>,
 }
 
 /// What a recording holds.
@@ -160,10 +164,38 @@ fn wall_ns() -> u64 {
 
 /// Records until a stop condition or SIGINT/SIGTERM; see [`RecordArgs`].
 pub fn record(args: RecordArgs) -> anyhow::Result<()> {
+    let json = args.json.as_ref().map(mfnav_output::Output::new);
+    if let Some(out) = &json {
+        out.check()?;
+    }
+    let output = args.output.display().to_string();
     let summary = record_with_summary(args)?;
     let total: u64 = summary.per_topic.values().sum();
-    eprintln!("mfnav record: {total} samples ({:?})", summary.per_topic);
+    eprintln!(
+        "mfnav record: {total} samples to {output} ({}); {} malformed dropped",
+        per_topic_text(&summary.per_topic),
+        summary.dropped
+    );
+    if let Some(out) = json {
+        let v = serde_json::json!({
+            "output": output, "samples": summary.per_topic, "total": total,
+            "malformed_dropped": summary.dropped,
+        });
+        out.write(format!("{v}\n"))?;
+    }
     Ok(())
+}
+
+/// `scan 400, odom 500`: counts per topic for a summary line.
+pub(crate) fn per_topic_text(counts: &BTreeMap<String, u64>) -> String {
+    if counts.is_empty() {
+        return "nothing".into();
+    }
+    counts
+        .iter()
+        .map(|(t, n)| format!("{t} {n}"))
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 /// [`record`], returning what was written.

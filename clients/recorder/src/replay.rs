@@ -46,6 +46,10 @@ pub struct ReplayArgs {
     /// (samples a subscriber has not taken yet go away with their publisher).
     #[arg(long, default_value_t = 1000)]
     pub linger_ms: u64,
+    /// Also write what was published as JSON here (`-`: standard output):
+    /// samples per topic, their total, whether a signal cut it short.
+    #[arg(long, value_name = "PATH")]
+    pub json: Option<std::path::PathBuf>,
 }
 
 /// What a replay did.
@@ -104,8 +108,24 @@ fn wait_for(d: Duration) -> anyhow::Result<bool> {
 
 /// Replays a recording; see [`ReplayArgs`].
 pub fn replay(args: ReplayArgs) -> anyhow::Result<()> {
+    let json = args.json.as_ref().map(mfnav_output::Output::new);
+    if let Some(out) = &json {
+        out.check()?;
+    }
     let s = replay_with_summary(args)?;
-    eprintln!("mfnav replay: published {:?}", s.published);
+    let total: u64 = s.published.values().sum();
+    eprintln!(
+        "mfnav replay: published {total} samples ({}){}",
+        crate::record::per_topic_text(&s.published),
+        if s.interrupted { "; interrupted" } else { "" }
+    );
+    if let Some(out) = json {
+        let v = serde_json::json!({
+            "published": s.published, "total": total, "interrupted": s.interrupted,
+            "poses_received": s.poses.len(),
+        });
+        out.write(format!("{v}\n"))?;
+    }
     Ok(())
 }
 

@@ -59,6 +59,7 @@ fn replayed_scans_and_odometry_reproduce_the_recorded_poses_bit_for_bit() {
         duration_s: Some(120.0),
         idle_stop_s: Some(1.5),
         max_messages: None,
+        json: None,
     };
     let recorder = std::thread::spawn(move || mfnav_recorder::record_with_summary(rec_args));
     // Odometry subscribers: the estimator and the recorder.
@@ -156,6 +157,7 @@ fn replayed_scans_and_odometry_reproduce_the_recorded_poses_bit_for_bit() {
         wait_for_subscribers: 1,
         start_timeout_ms: 30_000,
         linger_ms: 0,
+        json: None,
     })
     .expect("lockstep replay");
     est2.terminate(Duration::from_secs(10));

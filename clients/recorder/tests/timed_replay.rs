@@ -49,6 +49,7 @@ fn replay_into(file: &std::path::Path, speed: f64, fast: bool) -> (Duration, Vec
         wait_for_subscribers: 1,
         start_timeout_ms: 10_000,
         linger_ms: 300,
+        json: None,
     })
     .unwrap();
     // Without the linger at the end (300 ms).
@@ -73,6 +74,7 @@ fn replay_follows_the_recorded_timing_scaled_or_goes_as_fast_as_possible() {
         duration_s: Some(30.0),
         idle_stop_s: Some(0.5),
         max_messages: None,
+        json: None,
     };
     let recorder = std::thread::spawn(move || mfnav_recorder::record_with_summary(args));
     let end = Instant::now() + Duration::from_secs(10);
