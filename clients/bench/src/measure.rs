@@ -110,21 +110,7 @@ pub fn measure(args: &BenchArgs) -> anyhow::Result<Report> {
         Some(run.execute().context("LIDAR driver")?)
     };
     bar.finish_and_clear();
-    let hop = transports
-        .iter()
-        .find(|t| {
-            t.name == "plumbing-event"
-                && t.payload == "scan1081"
-                && t.pinning == "separate"
-                && t.method == "oneway"
-        })
-        .map(|t| t.stats.p50_ns);
-    if let Some(hop) = hop {
-        for run in &mut pipeline.runs {
-            pipeline::derive_p50(run, hop);
-        }
-    }
-
+    let pipeline = with_derived_hops(pipeline, &transports);
     let mut machine = machine_start;
     machine.loadavg_end = loadavg();
     let mut report = Report {
@@ -147,6 +133,29 @@ pub fn measure(args: &BenchArgs) -> anyhow::Result<Report> {
     };
     report.targets = report::check_targets(&report);
     Ok(report)
+}
+
+/// `pipeline` with the derived per-process medians, the `plumbing-event`
+/// one-way scan median of this run taken as the hop (when it was measured).
+fn with_derived_hops(
+    mut pipeline: PipelineReport,
+    transports: &[TransportResult],
+) -> PipelineReport {
+    let hop = transports
+        .iter()
+        .find(|t| {
+            t.name == "plumbing-event"
+                && t.payload == "scan1081"
+                && t.pinning == "separate"
+                && t.method == "oneway"
+        })
+        .map(|t| t.stats.p50_ns);
+    if let Some(hop) = hop {
+        for run in &mut pipeline.runs {
+            pipeline::derive_p50(run, hop);
+        }
+    }
+    pipeline
 }
 
 /// What every run of one benchmark shares.

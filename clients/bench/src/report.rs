@@ -221,27 +221,7 @@ pub fn terminal_table(r: &Report) -> String {
         }
     }
     if let Some(d) = &r.driver {
-        let _ = writeln!(
-            s,
-            "\nLIDAR driver ({}, {} beams, {:.1} scans/s), bytes read -> sample published, microseconds",
-            d.driver, d.beams, d.scan_hz
-        );
-        let _ = writeln!(
-            s,
-            "{:>9} {:>9} {:>9} {:>9} {:>9} {:>7}",
-            "p50", "p90", "p99", "p99.9", "max", "n"
-        );
-        let st = &d.stats;
-        let _ = writeln!(
-            s,
-            "{:>9} {:>9} {:>9} {:>9} {:>9} {:>7}",
-            us(st.p50_ns),
-            us(st.p90_ns),
-            us(st.p99_ns),
-            us(st.p999_ns),
-            us(st.max_ns),
-            st.samples
-        );
+        driver_terminal(d, &mut s);
     }
     if !r.targets.is_empty() {
         let _ = writeln!(s, "\nTargets");
@@ -260,6 +240,31 @@ pub fn terminal_table(r: &Report) -> String {
         }
     }
     s
+}
+
+/// The LIDAR driver's lines of the terminal table.
+fn driver_terminal(d: &crate::driver::DriverLatency, s: &mut String) {
+    let _ = writeln!(
+        s,
+        "\nLIDAR driver ({}, {} beams, {:.1} scans/s), bytes read -> sample published, microseconds",
+        d.driver, d.beams, d.scan_hz
+    );
+    let _ = writeln!(
+        s,
+        "{:>9} {:>9} {:>9} {:>9} {:>9} {:>7}",
+        "p50", "p90", "p99", "p99.9", "max", "n"
+    );
+    let st = &d.stats;
+    let _ = writeln!(
+        s,
+        "{:>9} {:>9} {:>9} {:>9} {:>9} {:>7}",
+        us(st.p50_ns),
+        us(st.p90_ns),
+        us(st.p99_ns),
+        us(st.p999_ns),
+        us(st.max_ns),
+        st.samples
+    );
 }
 
 /// The Markdown section for the README (generated, never typed).
