@@ -288,3 +288,29 @@ fn the_readme_documents_every_exit_code() {
         );
     }
 }
+
+/// Logs into a pipe or a file are plain text: no ANSI colour codes when
+/// stderr is not a terminal (here: a pipe), whatever the log says.
+#[test]
+fn no_colour_codes_when_stderr_is_not_a_terminal() {
+    let ns = mfnav_testkit::unique_namespace("cli-colour");
+    let out_file = std::env::temp_dir().join(format!("{ns}.mcap"));
+    let out = Command::new(MFNAV)
+        .args(["record", "--namespace", &ns, "--duration-s", "0.2", "-o"])
+        .arg(&out_file)
+        .env_remove("NO_COLOR")
+        .env("RUST_LOG", "info")
+        .output()
+        .expect("mfnav runs");
+    let _ = std::fs::remove_file(&out_file);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("INFO"),
+        "the test needs a log line: {stderr}"
+    );
+    assert!(
+        !stderr.contains('\u{1b}'),
+        "colour codes in a pipe: {stderr:?}"
+    );
+}
