@@ -13,6 +13,7 @@
 
 #![forbid(unsafe_code)]
 
+mod course_gen;
 mod echo;
 mod faults;
 mod launch;
@@ -53,6 +54,8 @@ enum Command {
     Record(mfnav_recorder::RecordArgs),
     /// Play an MCAP recording back into the topics.
     Replay(mfnav_recorder::ReplayArgs),
+    /// Write a generated corridor world (the paper's course, the test loop).
+    CourseGen(course_gen::CourseGenArgs),
     /// Maps from robot logs.
     Map {
         #[command(subcommand)]
@@ -139,6 +142,7 @@ fn main() -> anyhow::Result<std::process::ExitCode> {
         Command::Replay(args) => {
             mfnav_recorder::replay(args).map(|()| std::process::ExitCode::SUCCESS)
         }
+        Command::CourseGen(args) => course_gen::run(args).map(|()| std::process::ExitCode::SUCCESS),
         Command::Map {
             command: MapCommand::Build(args),
         } => mfnav_logeval::map_build(args).map(|()| std::process::ExitCode::SUCCESS),

@@ -38,7 +38,6 @@ fn every_binary_answers_version() {
         "mfnav-navigator",
         "mfnav-sim-driver",
         "mfnav-replay-driver",
-        "mfnav-course-gen",
         "mfnav-bench-endpoint",
         "mfnav-loopback-listener",
         "mfnav-loopback-talker",
@@ -221,6 +220,7 @@ fn flags_spell_units_and_outputs_one_way() {
         &["list"],
         &["info"],
         &["map", "build"],
+        &["course-gen"],
     ];
     let duration_words = [
         "timeout",
@@ -313,4 +313,39 @@ fn no_colour_codes_when_stderr_is_not_a_terminal() {
         !stderr.contains('\u{1b}'),
         "colour codes in a pipe: {stderr:?}"
     );
+}
+
+/// `mfnav course-gen` writes the shipped test loop byte for byte, and
+/// refuses a seed without the recesses it places.
+#[test]
+fn course_gen_writes_the_shipped_world() {
+    let dir = std::env::temp_dir().join(format!("mfnav-course-gen-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let out = Command::new(MFNAV)
+        .args(["course-gen", "--course", "test-loop"])
+        .arg(&dir)
+        .output()
+        .expect("mfnav runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let shipped =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../deploy/worlds/test-loop");
+    for f in ["map.yaml", "map.pgm", "waypoints.yaml"] {
+        assert_eq!(
+            std::fs::read(dir.join(f)).unwrap(),
+            std::fs::read(shipped.join(f)).unwrap(),
+            "{f}"
+        );
+    }
+    let bad = Command::new(MFNAV)
+        .args(["course-gen", "--course", "test-loop", "--seed", "3"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("--features on"));
+    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -12,7 +12,7 @@
 //!   clock: `advance(cmd)` moves one scan period and returns a [`Tick`]
 //!   (odometry samples, scan, ground truth, status).
 //! - [`course`]: corridor worlds around a waypoint course, including the
-//!   paper's course (`deploy/worlds/fmt-course`, made by `mfnav-course-gen`).
+//!   paper's course (`deploy/worlds/fmt-course`, made by `mfnav course-gen`).
 //!
 //! Pure library: no clock, no sleeping, no shared memory; the RNG is
 //! `rand::rngs::Xoshiro256PlusPlus` seeded per run.

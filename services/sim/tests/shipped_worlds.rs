@@ -103,16 +103,13 @@ fn test_loop_waypoints_are_one_metre_from_their_walls_on_the_saved_map() {
 fn shipped_worlds_are_what_the_generator_makes() {
     let (grid, wps, _) = paper_course();
     let (g, w) = world("fmt-course");
-    assert_eq!(
-        g, grid,
-        "rerun mfnav-course-gen for deploy/worlds/fmt-course"
-    );
+    assert_eq!(g, grid, "rerun `mfnav course-gen deploy/worlds/fmt-course`");
     assert_eq!(w, wps);
     let c = test_loop_course(CourseParams::default()).unwrap();
     let (g, w) = world("test-loop");
     assert_eq!(
         g, c.grid,
-        "rerun mfnav-course-gen for deploy/worlds/test-loop"
+        "rerun `mfnav course-gen --course test-loop deploy/worlds/test-loop`"
     );
     assert_eq!(w, c.waypoints);
 }
