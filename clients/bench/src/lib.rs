@@ -57,6 +57,11 @@ use anyhow::Context;
 
 /// Runs the benchmark (`mfnav bench`).
 pub fn run(args: BenchArgs) -> anyhow::Result<()> {
+    // Outputs are checked before minutes of measuring; `-` is stdout.
+    mfnav_output::check_all([&args.json, &args.markdown, &args.plot])?;
+    if args.plot.as_ref().is_some_and(|p| p.as_os_str() == "-") {
+        anyhow::bail!("--plot -: the plot is an SVG file; give it a path");
+    }
     let report = match &args.from_json {
         Some(p) => serde_json::from_slice::<Report>(
             &std::fs::read(p).with_context(|| format!("reading {}", p.display()))?,
@@ -66,13 +71,16 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
     };
     print!("{}", report::terminal_table(&report));
     if let Some(p) = &args.json {
-        std::fs::write(p, serde_json::to_string_pretty(&report)?)
-            .with_context(|| format!("writing {}", p.display()))?;
-        eprintln!("wrote {}", p.display());
+        let out = mfnav_output::Output::new(p);
+        out.write(serde_json::to_string_pretty(&report)? + "\n")?;
+        eprintln!("wrote {}", out.display());
     }
     if let Some(p) = &args.markdown {
+        let out = mfnav_output::Output::new(p);
         let section = report::markdown(&report);
-        let existing = std::fs::read_to_string(p).ok();
+        let existing = (!out.is_stdout())
+            .then(|| std::fs::read_to_string(p).ok())
+            .flatten();
         let text = match existing
             .as_deref()
             .and_then(|e| report::splice(e, &section))
@@ -80,8 +88,8 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
             Some(spliced) => spliced,
             None => section,
         };
-        std::fs::write(p, text).with_context(|| format!("writing {}", p.display()))?;
-        eprintln!("wrote {}", p.display());
+        out.write(text)?;
+        eprintln!("wrote {}", out.display());
     }
     if let Some(p) = &args.plot {
         report::plot(&report, p)?;

@@ -45,6 +45,8 @@ pub fn run(args: FaultsArgs) -> anyhow::Result<ExitCode> {
         }
         return Ok(ExitCode::SUCCESS);
     }
+    // Outputs are checked before the scenarios run; `-` is stdout.
+    mfnav_output::check_all([&args.json, &args.markdown])?;
     let tree = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..");
     let bin_dir = std::env::current_exe()?
         .parent()
@@ -79,16 +81,18 @@ pub fn run(args: FaultsArgs) -> anyhow::Result<ExitCode> {
     let table = mfnav_faults::markdown(&rows);
     print!("{table}");
     if let Some(p) = &args.json {
-        std::fs::write(p, serde_json::to_string_pretty(&rows)?)
-            .with_context(|| format!("writing {}", p.display()))?;
+        mfnav_output::Output::new(p).write(serde_json::to_string_pretty(&rows)? + "\n")?;
     }
     if let Some(p) = &args.markdown {
-        let existing = std::fs::read_to_string(p).ok();
+        let out = mfnav_output::Output::new(p);
+        let existing = (!out.is_stdout())
+            .then(|| std::fs::read_to_string(p).ok())
+            .flatten();
         let text = existing
             .as_deref()
             .and_then(|e| mfnav_bench::report::splice_between(e, BEGIN, END, &table))
             .unwrap_or(table);
-        std::fs::write(p, text).with_context(|| format!("writing {}", p.display()))?;
+        out.write(text)?;
     }
     Ok(if rows.iter().all(|r| r.pass) {
         ExitCode::SUCCESS

@@ -76,7 +76,6 @@ enum MapCommand {
 }
 
 fn main() -> anyhow::Result<std::process::ExitCode> {
-    mfnav_plumbing::default_sigpipe();
     // `mfnav run-process NAME ARGS...`: one of the stack's processes, for
     // `mfnav up` where its binary is not installed beside this one. Before
     // clap: the arguments are the process's own.
@@ -91,6 +90,9 @@ fn main() -> anyhow::Result<std::process::ExitCode> {
         };
         return launch::run_builtin(&name.to_string_lossy(), argv.collect());
     }
+    // SIGPIPE as other Unix tools for mfnav's own commands (not for the
+    // processes above, which handle a closed pipe as their binaries do).
+    mfnav_plumbing::default_sigpipe();
     let cli = Cli::parse();
     let default_level = match &cli.command {
         Command::Up(a) if a.quiet() => "warn",

@@ -14,8 +14,9 @@ map_server map, both in plain Python (no package besides mfnav-client).
 It publishes, on its own clock (nanoseconds since it started, which thereby
 becomes the stack's clock):
 
-- ``odom`` at 50 Hz: the base's dead reckoning, the true motion with a
-  1 % wheel-scale error (a robot's odometry is never exact);
+- ``odom`` at 50 Hz: the base's dead reckoning, the true motion with
+  wheel noise (each step's distance and turn scaled by a factor of
+  standard deviation 1 %; a robot's odometry is never exact);
 - ``scan`` at 40 Hz: 271 beams over 270 degrees from a sensor 0.45 m ahead
   of the base, 2 cm range noise, 30 m range;
 - ``ground_truth`` at 50 Hz: the true pose, which only a simulated robot
@@ -50,7 +51,7 @@ FOV = math.radians(270.0)
 RANGE_MAX = 30.0
 RANGE_SIGMA = 0.02
 MOUNT_X = 0.45
-ODOM_SCALE_ERROR = 0.01
+ODOM_STEP_NOISE = 0.01
 ODOM_PERIOD = 0.02
 SCAN_PERIOD = 0.025
 
@@ -216,11 +217,11 @@ def drive(args, world: Map):
         now = time.monotonic() - t0
         dt, last = now - last, now
         # The base moves as commanded; its odometry sees the motion scaled
-        # by a wheel error.
-        scale = 1.0 + rng.gauss(0.0, ODOM_SCALE_ERROR)
+        # by this step's wheel noise.
+        scale = 1.0 + rng.gauss(0.0, ODOM_STEP_NOISE)
         for p, k in ((truth, 1.0), (odom, scale)):
-            p[0] += k * v * dt * math.cos(p[2] + 0.5 * w * dt)
-            p[1] += k * v * dt * math.sin(p[2] + 0.5 * w * dt)
+            p[0] += k * v * dt * math.cos(p[2] + 0.5 * k * w * dt)
+            p[1] += k * v * dt * math.sin(p[2] + 0.5 * k * w * dt)
             p[2] = math.remainder(p[2] + k * w * dt, math.tau)
         stamp = int(now * 1e9)
         kinds = {e[1] for e in events if e[0] == "timer"}
@@ -267,6 +268,9 @@ def lidar_only(args, world: Map):
             if stamp < next_scan_ns:
                 continue
             next_scan_ns += int(SCAN_PERIOD * 1e9)
+            if next_scan_ns <= stamp:
+                # After a gap in the ground truth: on from now, no burst.
+                next_scan_ns = stamp + int(SCAN_PERIOD * 1e9)
             seq += 1
             pose = (t.pose.x, t.pose.y, t.pose.yaw)
             scan_pub.publish_with(

@@ -56,7 +56,7 @@ def unique_namespace(tag: str) -> str:
 class Proc:
     """A child process whose stdout lines are collected by a thread."""
 
-    def __init__(self, name, argv, env=None):
+    def __init__(self, name, argv, env=None, cwd=None):
         self.name = name
         self.lines = []
         self._cond = threading.Condition()
@@ -71,6 +71,7 @@ class Proc:
             stderr=None,
             text=True,
             env=full_env,
+            cwd=cwd,
         )
         self._t = threading.Thread(target=self._read, daemon=True)
         self._t.start()
@@ -132,8 +133,8 @@ def procs():
     """Start processes with ``procs(name, argv)``; all are ended after the test."""
     started = []
 
-    def start(name, argv, env=None):
-        p = Proc(name, argv, env)
+    def start(name, argv, env=None, cwd=None):
+        p = Proc(name, argv, env, cwd)
         started.append(p)
         return p
 

@@ -53,11 +53,12 @@ def follow(ns, seconds, waypoints_wanted):
     return active, worst, at_waypoints, seen
 
 
-def run(procs, descriptor, robot_args, ns, mfnav=None, env=None, world=WORLD):
+def run(procs, descriptor, robot_args, ns, mfnav=None, env=None, world=WORLD, cwd=None):
     """``mfnav up DESCRIPTOR`` (the workspace's binary unless ``mfnav`` is
-    given, with ``env``) and the Python robot beside it on ``world``."""
+    given, with ``env``, in ``cwd``) and the Python robot beside it on
+    ``world``."""
     up = procs("mfnav up", [mfnav or rust_bin("mfnav"), "up", descriptor,
-                            "--namespace", ns, "--quiet"], env=env)
+                            "--namespace", ns, "--quiet"], env=env, cwd=cwd)
     map_yaml = world / "map.yaml"
     end = time.monotonic() + 60
     while not map_yaml.exists() and time.monotonic() < end:
@@ -100,16 +101,19 @@ def test_the_python_robot_drives_an_installed_stack(procs, tmp_path):
     import subprocess
     prefix = tmp_path / "prefix"
     target = os.environ.get("CARGO_TARGET_DIR", str(REPO / "target"))
-    subprocess.run(
+    built = subprocess.run(
         ["cargo", "install", "--locked", "--debug", "--path", "clients/mfnav",
          "--root", prefix],
-        cwd=REPO, env={**os.environ, "CARGO_TARGET_DIR": target}, check=True,
-        capture_output=True,
+        cwd=REPO, env={**os.environ, "CARGO_TARGET_DIR": target}, capture_output=True,
+        text=True,
     )
+    assert built.returncode == 0, f"cargo install failed:\n{built.stderr}"
     assert sorted(p.name for p in (prefix / "bin").iterdir()) == ["mfnav"]
     cache = tmp_path / "cache"
     env = {"PATH": "/usr/bin:/bin", "HOME": str(tmp_path), "XDG_CACHE_HOME": str(cache)}
     version = mfnav_client.__version__
     world = cache / "mfnav" / version / "deploy" / "worlds" / "fmt-course"
+    empty = tmp_path / "work"
+    empty.mkdir()
     run(procs, "external-driver", ["--start", START], unique_namespace("ext-installed"),
-        mfnav=prefix / "bin" / "mfnav", env=env, world=world)
+        mfnav=prefix / "bin" / "mfnav", env=env, world=world, cwd=empty)

@@ -1,5 +1,6 @@
-"""The installed package: its version is the Rust workspace's, any topic
-name can be opened with a message type, and the limits are the stack's."""
+"""The installed package: its version is the Rust workspace's, iceoryx2
+stays quiet, and any topic name can be opened with a message type. (The
+limits against the services Rust creates: test_ports.py.)"""
 
 import re
 import subprocess
@@ -61,11 +62,3 @@ def test_any_topic_name_with_a_message_type():
 def test_bad_topic_names_are_refused(name):
     with pytest.raises(ValueError):
         service_name("ns", name)
-
-
-def test_eight_particle_viewers_at_once():
-    from mfnav_client import ParticleCloud
-    ns = unique_namespace("viewers")
-    node = open_node("pytest-viewers")
-    subs = [Subscriber(node, ns, ParticleCloud) for _ in range(QOS["particles"].max_subscribers)]
-    assert len(subs) == 8

@@ -37,7 +37,7 @@ fn emulator(ns: &str, serve: &[&str], faults: &[&str]) -> (ChildProcess, String)
     if !faults.is_empty() {
         args.extend(["--fault-every-s", "2"]);
         // Longer than the driver's 500 ms stall timeout: reported.
-        args.extend(["--stall-s", "0.6"]);
+        args.extend(["--stall-s", "0.7"]);
     }
     let faults = faults.join(",");
     if !faults.is_empty() {
@@ -220,7 +220,9 @@ fn pty_scans_are_the_simulated_world() {
 }
 
 /// Each fault (one every 2 s) shows in the driver's log, and the scans come
-/// back within 1 s of it (a stall: of its start; it lasts 0.6 s).
+/// back within 1 s of it (a stall: of its start; it lasts 0.7 s, 0.2 s
+/// longer than the driver's stall timeout, so that a late wake-up of the
+/// driver still sees it).
 fn faults_reported_and_recovered(ns: &str, serve: &[&str], connect: &str, faults: &[(&str, &str)]) {
     let names: Vec<&str> = faults.iter().map(|f| f.0).collect();
     let (emu, at) = emulator(ns, serve, &names);

@@ -327,13 +327,16 @@ impl<C: Connector> UrgClient<C> {
         let n = self.config.tm_round_trips.max(1);
         // The timer reads whole milliseconds, so round trips made back to
         // back (microseconds apart on a LAN) all bound the same millisecond
-        // and leave the anchor +-0.5 ms uncertain. Starting them 1 + 1/n ms
-        // apart walks their phase across the millisecond in n steps; the
-        // intersection (see `TmSync`) is then about 1/n ms wide.
-        let spacing = (1.0 + 1.0 / n as f64) * 1e-3;
-        for k in 0..n {
-            if k > 0 {
-                let due = tm.first_send().unwrap_or(0.0) + k as f64 * spacing;
+        // and leave the anchor +-0.5 ms uncertain. Starting each a whole
+        // number of milliseconds (at least the round trip, so a slow USB
+        // link keeps the pattern) plus 1/n ms after the one before walks
+        // their phase across the millisecond in n steps; the intersection
+        // (see `TmSync`) is then about 1/n ms wide.
+        let mut previous: Option<TmSample> = None;
+        for _ in 0..n {
+            if let Some(p) = previous {
+                let whole_ms = (p.round_trip() * 1e3).ceil().max(1.0);
+                let due = p.host_send + (whole_ms + 1.0 / n as f64) * 1e-3;
                 let wait = due - self.now();
                 if wait > 0.0 {
                     std::thread::sleep(Duration::from_secs_f64(wait));
@@ -348,11 +351,13 @@ impl<C: Connector> UrgClient<C> {
                 from: j.from,
                 to: j.to,
             })?;
-            tm.add(TmSample {
+            let sample = TmSample {
                 host_send: send,
                 host_recv: recv,
                 sensor_ms,
-            });
+            };
+            tm.add(sample);
+            previous = Some(sample);
         }
         self.command(Command::Time(TmMode::Leave))?;
         let (Some(anchor), Some(best)) = (tm.anchor(), tm.best()) else {

@@ -137,7 +137,8 @@ fn wait_for(handle: &EmulatorHandle) -> Duration {
     let wake = handle.lock().next_wake();
     match wake {
         Some(w) if w > now => Duration::from_secs_f64(w - now).min(MAX_WAIT),
-        Some(_) => Duration::from_millis(1),
+        // Due already: at once (the floor below).
+        Some(_) => Duration::ZERO,
         None => MAX_WAIT,
     }
     .max(Duration::from_micros(50))

@@ -204,11 +204,6 @@ impl TmSync {
         self.samples.push(sample);
     }
 
-    /// The send time of the first round trip added.
-    pub fn first_send(&self) -> Option<f64> {
-        self.samples.first().map(|t| t.host_send)
-    }
-
     /// The round trip with the shortest time.
     pub fn best(&self) -> Option<TmSample> {
         self.samples

@@ -4,8 +4,9 @@
 //! `occupied_thresh`, `free_thresh`, optional `mode`) plus an image whose
 //! path is relative to the YAML file: 8-bit PGM (binary `P5` or ASCII `P2`,
 //! read here), or any other format map_server reads through SDL_image (PNG,
-//! JPEG, BMP, GIF, TGA, TIFF, PPM and 16-bit PGM, through the `image`
-//! crate; 16-bit channels are reduced to 8 bits as SDL_image does).
+//! JPEG, BMP, GIF, TGA, TIFF, PPM), through the `image` crate. 16-bit
+//! images (and 16-bit PGM, which map_server itself refuses) are read too,
+//! each channel rounded to 8 bits.
 //!
 //! Each pixel becomes a value as ROS 1 map_server computes it
 //! (`map_server/src/image_loader.cpp`): the average of its channels (in
@@ -181,7 +182,7 @@ pub fn map_from_parts(
 }
 
 fn grid_from_bytes(meta: &MapMeta, bytes: &[u8]) -> Result<OccupancyGrid, MapError> {
-    let raster = decode_image(bytes).map_err(|reason| MapError::BadImage {
+    let raster = decode_image(bytes, &meta.image).map_err(|reason| MapError::BadImage {
         path: meta.image.clone(),
         reason,
     })?;
@@ -219,8 +220,10 @@ impl Raster {
     }
 }
 
-/// Decodes a map image: 8-bit PGM here, everything else with `image`.
-fn decode_image(bytes: &[u8]) -> Result<Raster, String> {
+/// Decodes a map image: 8-bit PGM here, everything else with `image`, its
+/// format from its first bytes or else from its file name (TGA has no
+/// signature).
+fn decode_image(bytes: &[u8], path: &Path) -> Result<Raster, String> {
     if bytes.starts_with(b"P5") || bytes.starts_with(b"P2") {
         // None: a 16-bit PGM, which the `image` crate reads.
         if let Some(pgm) = parse_pgm(bytes)? {
@@ -235,6 +238,11 @@ fn decode_image(bytes: &[u8]) -> Result<Raster, String> {
     let mut reader = image::ImageReader::new(std::io::Cursor::new(bytes))
         .with_guessed_format()
         .map_err(|e| e.to_string())?;
+    if reader.format().is_none()
+        && let Ok(format) = image::ImageFormat::from_path(path)
+    {
+        reader.set_format(format);
+    }
     if reader.format().is_none() {
         return Err(
             "not an image map_server reads (PGM, PNG, JPEG, BMP, GIF, TGA, TIFF, PPM)".into(),
@@ -751,7 +759,8 @@ mod tests {
             (&b"P2\n2 1\n255\n0 0 0\n"[..], "wrong size"),
             (&b"P5\n2 2\n70000\n"[..], "maxval"),
             (&b"GIF89a\x02"[..], "Gif"),
-            (&b"\x01\x02 not an image"[..], "not an image"),
+            // Named .pgm: read as the PNM its name says, which it is not.
+            (&b"\x01\x02 not an image"[..], "PNM"),
             (&b"P5\n2\n"[..], "missing height"),
         ] {
             let p = write(&dir, GOOD, bytes);
@@ -791,6 +800,8 @@ mod tests {
             ("m.png", image::ImageFormat::Png),
             ("m.bmp", image::ImageFormat::Bmp),
             ("m.tif", image::ImageFormat::Tiff),
+            // No signature: found by its name.
+            ("m.tga", image::ImageFormat::Tga),
         ] {
             let bytes = encode(image::DynamicImage::ImageLuma8(luma.clone()), format);
             let got = load_map(write_image(&dir, GOOD, name, &bytes)).unwrap();
@@ -807,6 +818,17 @@ mod tests {
         let wide = b"P5\n2 1\n65535\n\x00\x00\xff\xff";
         let g = load_map(write_image(&dir, GOOD, "w.pgm", wide)).unwrap();
         assert_eq!(g.cells, vec![Cell::Occupied, Cell::Free]);
+    }
+
+    #[test]
+    fn an_unknown_image_is_named() {
+        let dir = tmpdir("unknown");
+        let e = load_map(write_image(&dir, GOOD, "m.xyz", b"\x01\x02 junk")).unwrap_err();
+        let msg = e.to_string();
+        assert!(
+            msg.contains("m.xyz") && msg.contains("not an image"),
+            "{msg}"
+        );
     }
 
     #[test]

@@ -110,9 +110,12 @@ impl Report {
         }
     }
 
-    /// The final table, on stdout.
-    pub fn print_table(&self) {
-        println!(
+    /// The final table as text.
+    pub fn table(&self) -> String {
+        use std::fmt::Write;
+        let mut out = String::new();
+        let _ = writeln!(
+            out,
             "\n{} ({} mode, feedback {}, seed {}): {} — {} of {} waypoints, {:.1} s simulated in {:.1} s",
             self.descriptor,
             self.mode,
@@ -125,20 +128,26 @@ impl Report {
             self.wall_time_s
         );
         if self.waypoints.is_empty() {
-            return;
+            return out;
         }
-        println!("  waypoint   sim time   localisation error   waypoint error");
+        let _ = writeln!(
+            out,
+            "  waypoint   sim time   localisation error   waypoint error"
+        );
         for w in &self.waypoints {
-            println!(
+            let _ = writeln!(
+                out,
                 "  {:>8}   {:>7.1} s   {:>16.3} m   {:>12.3} m",
                 w.index, w.sim_time_s, w.loc_error_m, w.wp_error_m
             );
         }
         if let (Some(l), Some(w)) = (self.loc_error_mean_m, self.wp_error_mean_m) {
-            println!(
+            let _ = writeln!(
+                out,
                 "  {:>8}   {:>9}   {:>16.3} m   {:>12.3} m",
                 "mean", "", l, w
             );
         }
+        out
     }
 }

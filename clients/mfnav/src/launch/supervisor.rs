@@ -247,6 +247,8 @@ impl Observer {
 
 /// Runs `mfnav up`.
 pub fn run(args: UpArgs) -> anyhow::Result<ExitCode> {
+    // The report's path is checked before the stack starts; `-` is stdout.
+    mfnav_output::check_all([&args.report])?;
     let mut plan = Plan::new(&args)?;
     if args.check {
         plan.check_processes()?;
@@ -290,10 +292,14 @@ pub fn run(args: UpArgs) -> anyhow::Result<ExitCode> {
             .collect(),
         monitor: &monitor,
     });
-    report.print_table();
+    // With the JSON report on stdout, the table goes to stderr.
+    if args.report.as_ref().is_some_and(|p| p.as_os_str() == "-") {
+        eprint!("{}", report.table());
+    } else {
+        print!("{}", report.table());
+    }
     if let Some(p) = &args.report {
-        std::fs::write(p, serde_json::to_string_pretty(&report)? + "\n")
-            .with_context(|| format!("writing the report {}", p.display()))?;
+        mfnav_output::Output::new(p).write(serde_json::to_string_pretty(&report)? + "\n")?;
     }
     if report.finished {
         return Ok(ExitCode::SUCCESS);
