@@ -358,11 +358,13 @@ fn stamps_follow_the_sensor_clock(ns: &str, serve: &[&str], connect: &str) {
         worst < 1.0,
         "worst stamp error {worst:.3} ms (mean {mean:.3}):\n{text}"
     );
-    // The drift the driver logs once calibrated (its timer against the
-    // host's), against the injected 100 ppm.
+    // The drift the driver logs at stop (its timer against the host's,
+    // fitted over the whole run; the first estimate, over a 10 s baseline,
+    // was seen 14 ppm off under load, 0.14 ms over those 10 s), against the
+    // injected 100 ppm.
     let drift: f64 = text
-        .split("drift_ppm=")
-        .nth(1)
+        .rsplit("drift_ppm=")
+        .next()
         .and_then(|rest| rest.split_whitespace().next())
         .and_then(|v| v.parse().ok())
         .unwrap_or_else(|| panic!("no calibrated sensor clock in the log:\n{text}"));

@@ -164,11 +164,11 @@ fn follow_clock(
     Ok(exit != LoopExit::Stopped)
 }
 
-/// Logs the sensor clock's estimate once it is calibrated: the drift of
-/// the sensor's timer against this host, the latency from a scan's first
-/// step to its reception that the stamps have removed, and how well the
-/// `TM` exchange pinned the offset.
-fn log_sensor_clock<C: Connector>(client: &UrgClient<C>, latency: f64) {
+/// Logs the sensor clock's estimate (once calibrated, and again at stop
+/// with the longer baseline): the drift of the sensor's timer against this
+/// host, the latency from a scan's first step to its reception that the
+/// stamps have removed, and how well the `TM` exchange pinned the offset.
+fn log_sensor_clock<C: Connector>(client: &UrgClient<C>, latency: f64, when: &str) {
     let filter = client.clock_filter();
     let sync = client.last_sync();
     tracing::info!(
@@ -180,7 +180,7 @@ fn log_sensor_clock<C: Connector>(client: &UrgClient<C>, latency: f64) {
         ),
         tm_best_round_trip_ms =
             format_args!("{:.3}", sync.map_or(f64::NAN, |s| s.best_round_trip * 1e3)),
-        "sensor clock calibrated"
+        "sensor clock {when}"
     );
 }
 
@@ -243,7 +243,7 @@ fn run<C: Connector>(args: &Args, connector: C, config: ClientConfig) -> anyhow:
         }
         if !clock_reported && let Some(latency) = client.clock_filter().latency() {
             clock_reported = true;
-            log_sensor_clock(&client, latency);
+            log_sensor_clock(&client, latency, "calibrated");
         }
         let local_ns = (scan.host_time.max(0.0) * 1e9) as u64;
         let stamp_ns = if args.clock_from == ClockFrom::None {
@@ -277,6 +277,9 @@ fn run<C: Connector>(args: &Args, connector: C, config: ClientConfig) -> anyhow:
         }
     }
     stop.store(true, Ordering::SeqCst);
+    if let Some(latency) = client.clock_filter().latency() {
+        log_sensor_clock(&client, latency, "at stop");
+    }
     if client.is_connected() {
         let _ = client.stop();
     }
