@@ -2,6 +2,7 @@
 
 use crate::payload::PayloadKind;
 use crate::transport::Transport;
+use mfnav_plumbing::Wake;
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 
@@ -102,9 +103,15 @@ pub struct BenchArgs {
     /// Payloads to carry (comma separated) [default: all].
     #[arg(long, value_enum, value_delimiter = ',')]
     pub payloads: Vec<PayloadKind>,
-    /// Skip the transport part.
+    /// Skip the transport part (ping-pong and periodic runs).
     #[arg(long)]
     pub no_transport: bool,
+    /// Skip the periodic runs (sender at 40 Hz, one way, per wake-up strategy).
+    #[arg(long)]
+    pub no_periodic: bool,
+    /// Recorded time of each periodic run, seconds [default: 20; quick: 2].
+    #[arg(long = "periodic-s")]
+    pub periodic_seconds: Option<f64>,
     /// Skip the pipeline part.
     #[arg(long)]
     pub no_pipeline: bool,
@@ -114,6 +121,11 @@ pub struct BenchArgs {
     /// Estimator particle counts of the pipeline runs.
     #[arg(long, value_delimiter = ',', default_values_t = [500, 2000, 5000])]
     pub particles: Vec<usize>,
+    /// Wake-up strategies of the pipeline runs (each particle count runs
+    /// once per strategy; the estimator and the navigator wake this way for
+    /// scan, odometry and pose).
+    #[arg(long, value_delimiter = ',', default_values_t = [Wake::Event, Wake::Predictive])]
+    pub pipeline_wake: Vec<Wake>,
     /// Estimator mode of the pipeline runs.
     #[arg(long, value_enum, default_value_t = EstimatorMode::DeadReckoning)]
     pub estimator_mode: EstimatorMode,
@@ -162,9 +174,12 @@ impl Default for BenchArgs {
             transports: Vec::new(),
             payloads: Vec::new(),
             no_transport: false,
+            no_periodic: false,
+            periodic_seconds: None,
             no_pipeline: false,
             no_driver: false,
             particles: vec![500, 2000, 5000],
+            pipeline_wake: vec![Wake::Event, Wake::Predictive],
             estimator_mode: EstimatorMode::DeadReckoning,
             pipeline_sched: Sched::Other,
             pipeline_seconds: None,
@@ -198,9 +213,36 @@ pub fn planned_runs(args: &BenchArgs) -> Vec<(Transport, PayloadKind, Pinning)> 
     for pin in args.pin.pinnings() {
         for &p in &payloads {
             for &t in &transports {
-                if t.carries(p) {
+                if t.carries(p) && t.pingpong() {
                     runs.push((t, p, pin));
                 }
+            }
+        }
+    }
+    runs
+}
+
+/// The periodic runs `args` asks for, in order: every transport of
+/// [`Transport::PERIODIC`] (or those of `--transports` among them), for the
+/// payloads asked (quick mode: the scan only).
+pub fn planned_periodic_runs(args: &BenchArgs) -> Vec<(Transport, PayloadKind, Pinning)> {
+    if args.no_transport || args.no_periodic {
+        return Vec::new();
+    }
+    let transports: Vec<Transport> = Transport::PERIODIC
+        .into_iter()
+        .filter(|t| args.transports.is_empty() || args.transports.contains(t))
+        .collect();
+    let payloads: Vec<PayloadKind> = match (args.payloads.is_empty(), args.quick) {
+        (false, _) => args.payloads.clone(),
+        (true, true) => vec![PayloadKind::Scan],
+        (true, false) => PayloadKind::ALL.to_vec(),
+    };
+    let mut runs = Vec::new();
+    for pin in args.pin.pinnings() {
+        for &p in &payloads {
+            for &t in &transports {
+                runs.push((t, p, pin));
             }
         }
     }

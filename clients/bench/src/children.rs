@@ -52,6 +52,18 @@ pub(crate) fn follow(
     base: u64,
     stall: Duration,
 ) -> anyhow::Result<()> {
+    follow_with(child, name, bar, base, stall, |_| {})
+}
+
+/// [`follow`], calling `on_progress(N)` at every progress line.
+pub(crate) fn follow_with(
+    child: &mut Child,
+    name: &str,
+    bar: &ProgressBar,
+    base: u64,
+    stall: Duration,
+    mut on_progress: impl FnMut(u64),
+) -> anyhow::Result<()> {
     loop {
         let Some(line) = child.wait_for_line(stall, |l| l.starts_with("progress") || l == "done")
         else {
@@ -67,6 +79,7 @@ pub(crate) fn follow(
             .and_then(|n| n.parse::<u64>().ok())
         {
             bar.set_position(base + n);
+            on_progress(n);
         }
     }
 }
@@ -80,4 +93,22 @@ pub(crate) fn expect_success(child: &mut Child, name: &str) -> anyhow::Result<()
             bail!("{name} did not exit")
         }
     }
+}
+
+/// CPU time (user + system) of process `pid` so far, ns; `None` once it is gone.
+pub(crate) fn process_cpu_ns(pid: u32) -> Option<u64> {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    // The command name (field 2) may hold spaces; the fields after its ')'
+    // start with field 3, so utime (14) and stime (15) are the 12th and 13th.
+    let rest = &stat[stat.rfind(')')? + 1..];
+    let fields: Vec<&str> = rest.split_whitespace().collect();
+    let ticks: u64 = fields.get(11)?.parse::<u64>().ok()? + fields.get(12)?.parse::<u64>().ok()?;
+    Some(ticks * 1_000_000_000 / clock_ticks_per_second())
+}
+
+#[allow(unsafe_code)]
+fn clock_ticks_per_second() -> u64 {
+    // SAFETY: sysconf only reads a system constant.
+    let t = unsafe { libc::sysconf(libc::_SC_CLK_TCK) };
+    if t > 0 { t as u64 } else { 100 }
 }

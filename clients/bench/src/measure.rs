@@ -10,6 +10,7 @@ use crate::transport::Transport;
 use crate::{pipeline, report, stats, transport};
 use anyhow::{Context, bail};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use mfnav_plumbing::Wake;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -47,6 +48,16 @@ pub fn measure(args: &BenchArgs) -> anyhow::Result<Report> {
     let _cleanup = RemoveDir(tmp.clone());
 
     let runs = planned_runs(args);
+    let periodic_runs = planned_periodic_runs(args);
+    let periodic_seconds = args
+        .periodic_seconds
+        .unwrap_or(if args.quick { 2.0 } else { 20.0 });
+    let periodic = Periodic {
+        samples: (periodic_seconds * scan_hz).round().max(2.0) as u64,
+        // The predictor learns from a few samples; a second of 40 Hz.
+        warmup: scan_hz as u64,
+        period_us: (1e6 / scan_hz).round() as u64,
+    };
     let pipeline_scans = (pipeline_seconds * scan_hz).round() as u64;
     let pipeline_warmup = (pipeline_warmup_seconds * scan_hz).round() as u64;
     let particle_runs = if args.no_pipeline {
@@ -55,6 +66,9 @@ pub fn measure(args: &BenchArgs) -> anyhow::Result<Report> {
         args.particles.clone()
     };
     let total_steps = runs.len() as u64 * (iterations + warmup)
+        + (args.pipeline_wake.len().saturating_sub(1) * particle_runs.len()) as u64
+            * (pipeline_scans + pipeline_warmup)
+        + periodic_runs.len() as u64 * (periodic.samples + periodic.warmup)
         + particle_runs.len() as u64 * (pipeline_scans + pipeline_warmup);
     let bar = progress_bar(total_steps);
 
@@ -65,7 +79,24 @@ pub fn measure(args: &BenchArgs) -> anyhow::Result<Report> {
         base_ns: &base_ns,
         cpus: &cpus,
     };
-    let transports = measure_transports(&ctx, &endpoint, &runs, iterations, warmup, &mut base)?;
+    let pingpong = Counts {
+        iterations,
+        warmup,
+        period_us: None,
+    };
+    let mut transports = measure_transports(&ctx, &endpoint, &runs, pingpong, &mut base)?;
+    let periodic_counts = Counts {
+        iterations: periodic.samples,
+        warmup: periodic.warmup,
+        period_us: Some(periodic.period_us),
+    };
+    transports.extend(measure_transports(
+        &ctx,
+        &endpoint,
+        &periodic_runs,
+        periodic_counts,
+        &mut base,
+    )?);
     let mut pipeline = PipelineReport {
         stage_definitions: pipeline::STAGES
             .iter()
@@ -77,8 +108,11 @@ pub fn measure(args: &BenchArgs) -> anyhow::Result<Report> {
         Some(w) => w.clone(),
         None => Path::new(env!("CARGO_MANIFEST_DIR")).join("../../deploy/worlds/fmt-course"),
     };
-    for &n in &particle_runs {
-        bar.set_message(format!("pipeline {n} particles"));
+    for (n, wake) in particle_runs
+        .iter()
+        .flat_map(|&n| args.pipeline_wake.iter().map(move |&w| (n, w)))
+    {
+        bar.set_message(format!("pipeline {n} particles, {wake} wake-up"));
         let run = PipelineRunner {
             bin_dir: &bin_dir,
             world: &world,
@@ -88,10 +122,11 @@ pub fn measure(args: &BenchArgs) -> anyhow::Result<Report> {
             sched: args.pipeline_sched,
             scans: pipeline_scans,
             warmup: pipeline_warmup,
+            wake,
         };
         let r = run
             .execute(&bar, base)
-            .with_context(|| format!("pipeline with {n} particles"))?;
+            .with_context(|| format!("pipeline with {n} particles, {wake} wake-up"))?;
         pipeline.runs.push(r);
         base += pipeline_scans + pipeline_warmup;
         bar.set_position(base);
@@ -123,6 +158,7 @@ pub fn measure(args: &BenchArgs) -> anyhow::Result<Report> {
             estimator_mode: args.estimator_mode,
             pipeline_sched: args.pipeline_sched,
             scan_hz,
+            periodic_seconds,
             pipeline_seconds,
             pipeline_warmup_seconds,
         },
@@ -135,24 +171,33 @@ pub fn measure(args: &BenchArgs) -> anyhow::Result<Report> {
     Ok(report)
 }
 
-/// `pipeline` with the derived per-process medians, the `plumbing-event`
-/// one-way scan median of this run taken as the hop (when it was measured).
+/// `pipeline` with the derived per-process medians, the hop of each run's
+/// wake-up measured in the same benchmark taken as the hop: the
+/// `plumbing-event` one-way scan median (ping-pong) for event runs, the
+/// `plumbing-predictive` periodic median for predictive ones (when measured).
 fn with_derived_hops(
     mut pipeline: PipelineReport,
     transports: &[TransportResult],
 ) -> PipelineReport {
-    let hop = transports
-        .iter()
-        .find(|t| {
-            t.name == "plumbing-event"
-                && t.payload == "scan1081"
-                && t.pinning == "separate"
-                && t.method == "oneway"
-        })
-        .map(|t| t.stats.p50_ns);
-    if let Some(hop) = hop {
-        for run in &mut pipeline.runs {
-            pipeline::derive_p50(run, hop);
+    let hop = |name: &str, method: &str| {
+        transports
+            .iter()
+            .find(|t| {
+                t.name == name
+                    && t.payload == "scan1081"
+                    && t.pinning == "separate"
+                    && t.method == method
+            })
+            .map(|t| t.stats.p50_ns)
+    };
+    for run in &mut pipeline.runs {
+        let h = match run.wake.as_str() {
+            "event" => hop("plumbing-event", "oneway"),
+            "predictive" => hop("plumbing-predictive", "periodic"),
+            _ => None,
+        };
+        if let Some(h) = h {
+            pipeline::derive_p50(run, h);
         }
     }
     pipeline
@@ -166,15 +211,34 @@ struct RunContext<'a> {
     cpus: &'a [usize],
 }
 
+/// The periodic runs' sizes.
+struct Periodic {
+    samples: u64,
+    warmup: u64,
+    period_us: u64,
+}
+
+/// Iterations of each run of a kind; `period_us` makes them periodic.
+#[derive(Clone, Copy)]
+struct Counts {
+    iterations: u64,
+    warmup: u64,
+    period_us: Option<u64>,
+}
+
 /// The transport runs, in order; `base` counts the progress steps done.
 fn measure_transports(
     ctx: &RunContext<'_>,
     endpoint: &Path,
     runs: &[(Transport, PayloadKind, Pinning)],
-    iterations: u64,
-    warmup: u64,
+    counts: Counts,
     base: &mut u64,
 ) -> anyhow::Result<Vec<TransportResult>> {
+    let Counts {
+        iterations,
+        warmup,
+        period_us,
+    } = counts;
     let (bar, cpus, base_ns, tmp) = (ctx.bar, ctx.cpus, ctx.base_ns, ctx.dir);
     let mut transports = Vec::new();
     for (k, &(t, p, pin)) in runs.iter().enumerate() {
@@ -201,6 +265,7 @@ fn measure_transports(
             cpus: (a, b),
             iterations,
             warmup,
+            period_us,
         };
         let results = run
             .execute(bar, *base)
@@ -268,6 +333,7 @@ struct TransportRun<'a> {
     cpus: (usize, usize),
     iterations: u64,
     warmup: u64,
+    period_us: Option<u64>,
 }
 
 impl TransportRun<'_> {
@@ -286,6 +352,9 @@ impl TransportRun<'_> {
         if self.pinning == Pinning::Same {
             cmd.arg("--yield-cpu");
         }
+        if let Some(us) = self.period_us {
+            cmd.args(["--period-us", &us.to_string()]);
+        }
         if let Some(a) = addr {
             cmd.args(["--addr", a]);
         }
@@ -294,10 +363,15 @@ impl TransportRun<'_> {
 
     fn execute(&self, bar: &ProgressBar, base: u64) -> anyhow::Result<Vec<TransportResult>> {
         let tag = format!(
-            "{}-{}-{}",
+            "{}-{}-{}{}",
             self.transport.as_str(),
             self.payload.as_str(),
-            self.pinning.as_str()
+            self.pinning.as_str(),
+            if self.period_us.is_some() {
+                "-periodic"
+            } else {
+                ""
+            }
         );
         let ping_out = self.dir.join(format!("{tag}-ping"));
         let pong_out = self.dir.join(format!("{tag}-pong"));
@@ -334,6 +408,10 @@ impl TransportRun<'_> {
         let half_rtt = transport::read_samples(&ping_out.with_extension("rtt"))?;
         let mut oneway = transport::read_samples(&ping_out.with_extension("oneway"))?;
         oneway.extend(transport::read_samples(&pong_out.with_extension("oneway"))?);
+        let cpu_path = pong_out.with_extension("cpu");
+        let cpu_percent = std::fs::read_to_string(&cpu_path)
+            .ok()
+            .and_then(|t| t.trim().parse::<f64>().ok());
         let make = |method: &str, samples: &[u64]| {
             let h = stats::histogram(samples);
             TransportResult {
@@ -343,10 +421,14 @@ impl TransportRun<'_> {
                 wakeup: self.transport.wakeup().to_string(),
                 pinning: self.pinning.as_str().to_string(),
                 method: method.to_string(),
+                cpu_percent,
                 stats: Stats::of(&h),
                 curve: stats::percentile_curve(&h),
             }
         };
+        if self.period_us.is_some() {
+            return Ok(vec![make("periodic", &oneway)]);
+        }
         Ok(vec![make("half_rtt", &half_rtt), make("oneway", &oneway)])
     }
 }
@@ -368,6 +450,7 @@ struct PipelineRunner<'a> {
     sched: Sched,
     scans: u64,
     warmup: u64,
+    wake: Wake,
 }
 
 /// Makes `cmd`'s process run under `SCHED_FIFO` when asked.
@@ -409,8 +492,9 @@ impl PipelineRunner<'_> {
     }
 
     fn execute(&self, bar: &ProgressBar, base: u64) -> anyhow::Result<pipeline::PipelineRun> {
-        let ns = unique_namespace(&format!("pipe{}", self.particles));
-        let config = self.dir.join(format!("pipeline-{}.toml", self.particles));
+        let tag = format!("{}-{}", self.particles, self.wake);
+        let ns = unique_namespace(&format!("pipe{tag}"));
+        let config = self.dir.join(format!("pipeline-{tag}.toml"));
         std::fs::write(
             &config,
             format!(
@@ -427,7 +511,7 @@ impl PipelineRunner<'_> {
             }
         }
         let start = "0,0,1.5707963267948966";
-        let out = self.dir.join(format!("pipeline-{}.json", self.particles));
+        let out = self.dir.join(format!("pipeline-{tag}.json"));
 
         let mut observer = {
             let mut cmd = Command::new(self.bin_dir.join(ENDPOINT_BIN));
@@ -451,9 +535,13 @@ impl PipelineRunner<'_> {
             .arg(&map)
             .arg("--waypoints")
             .arg(&waypoints)
-            .args(["--start", start]);
+            .args(["--start", start])
+            .args(["--wake", &format!("scan={0},odom={0}", self.wake)]);
         let mut nav = self.bin("mfnav-navigator")?;
-        nav.args(["--namespace", &ns]).arg("--config").arg(&config);
+        nav.args(["--namespace", &ns])
+            .arg("--config")
+            .arg(&config)
+            .args(["--wake", &format!("pose={0},scan={0}", self.wake)]);
         let mut drv = self.bin("mfnav-sim-driver")?;
         drv.args(["--namespace", &ns])
             .arg("--config")
@@ -467,14 +555,46 @@ impl PipelineRunner<'_> {
         let mut navigator = spawn("mfnav-navigator", nav).context("starting the navigator")?;
         let mut driver = spawn("mfnav-sim-driver", drv).context("starting the sim driver")?;
 
-        let result = follow(
+        // CPU of each stack process over the recorded scans: from the first
+        // progress line past the warm-up to the observer's end.
+        let pids = [
+            ("mfnav-sim-driver", driver.pid()),
+            ("mfnav-estimator", estimator.pid()),
+            ("mfnav-navigator", navigator.pid()),
+        ];
+        let cpu_now = || {
+            let t = std::time::Instant::now();
+            pids.map(|(_, pid)| process_cpu_ns(pid)).map(|c| (t, c))
+        };
+        let mut cpu_start = None;
+        let warmup = self.warmup;
+        let result = follow_with(
             &mut observer,
             "observer",
             bar,
             base,
             Duration::from_secs(30),
+            |n| {
+                if n >= warmup && cpu_start.is_none() {
+                    cpu_start = Some(cpu_now());
+                }
+            },
         )
         .and_then(|_| expect_success(&mut observer, "observer"));
+        let cpu_end = cpu_now();
+        let mut cpu_percent = std::collections::BTreeMap::new();
+        if let Some(start) = cpu_start {
+            for (k, (name, _)) in pids.iter().enumerate() {
+                let ((t0, c0), (t1, c1)) = (start[k], cpu_end[k]);
+                if let (Some(c0), Some(c1)) = (c0, c1) {
+                    let wall = (t1 - t0).as_nanos().max(1) as f64;
+                    cpu_percent.insert(
+                        name.to_string(),
+                        100.0 * c1.saturating_sub(c0) as f64 / wall,
+                    );
+                }
+            }
+        }
         // Every process of the run ends here, whatever happened.
         let grace = Duration::from_secs(5);
         let statuses = [
@@ -495,11 +615,9 @@ impl PipelineRunner<'_> {
         let records: Vec<pipeline::ScanRecord> = serde_json::from_slice(
             &std::fs::read(&out).with_context(|| format!("reading {}", out.display()))?,
         )?;
-        Ok(pipeline::analyse(
-            self.particles,
-            &records,
-            self.warmup,
-            self.scans,
-        ))
+        let mut run = pipeline::analyse(self.particles, &records, self.warmup, self.scans);
+        run.wake = self.wake.to_string();
+        run.cpu_percent = cpu_percent;
+        Ok(run)
     }
 }

@@ -229,6 +229,18 @@ pub struct PipelineRun {
     /// ns (see [`derive_p50`]); empty when the run measured no transports.
     #[serde(default)]
     pub derived_p50_ns: BTreeMap<String, u64>,
+    /// How the estimator and the navigator woke for their inputs
+    /// (`event`, `predictive`, ...).
+    #[serde(default = "event_wake")]
+    pub wake: String,
+    /// CPU time over wall time of each stack process over the recorded
+    /// scans, percent of one core.
+    #[serde(default)]
+    pub cpu_percent: BTreeMap<String, f64>,
+}
+
+fn event_wake() -> String {
+    "event".to_string()
 }
 
 /// Splits the observed stages with the transport hop measured in the same
@@ -294,6 +306,8 @@ pub fn analyse(particles: usize, records: &[ScanRecord], warmup: u64, scans: u64
         reported_particles,
         stages,
         derived_p50_ns: BTreeMap::new(),
+        wake: event_wake(),
+        cpu_percent: BTreeMap::new(),
     }
 }
 

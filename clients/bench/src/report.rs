@@ -17,6 +17,24 @@ fn us(ns: u64) -> String {
     }
 }
 
+/// `driver 1.2, estimator 30.1, ...`, total last.
+fn cpu_line(run: &crate::pipeline::PipelineRun) -> String {
+    let mut parts: Vec<String> = run
+        .cpu_percent
+        .iter()
+        .map(|(k, v)| format!("{} {v:.2}", k.trim_start_matches("mfnav-")))
+        .collect();
+    parts.push(format!(
+        "total {:.2}",
+        run.cpu_percent.values().sum::<f64>()
+    ));
+    parts.join(", ")
+}
+
+fn cpu(p: Option<f64>) -> String {
+    p.map_or_else(|| "-".to_string(), |p| format!("{p:.2}"))
+}
+
 fn find<'a>(
     r: &'a Report,
     name: &str,
@@ -86,8 +104,44 @@ pub fn check_targets(r: &Report) -> Vec<TargetCheck> {
             }
         }
     }
+    for pinning in ["separate", "same"] {
+        let periodic = |n: &str| find(r, n, "scan1081", pinning, "periodic");
+        if let Some(pred) = periodic("plumbing-predictive") {
+            let p50 = pred.stats.p50_ns as f64;
+            out.push(TargetCheck {
+                target: format!(
+                    "plumbing-predictive p50, scan1081, sender at 40 Hz, {pinning} cores (<= 3 us)"
+                ),
+                measured: p50,
+                limit: 3000.0,
+                pass: pred.stats.samples > 0 && p50 <= 3000.0,
+            });
+            if let Some(cpu) = pred.cpu_percent {
+                out.push(TargetCheck {
+                    target: format!(
+                        "plumbing-predictive receiver cpu %, scan1081, 40 Hz, {pinning} cores (<= 1.0)"
+                    ),
+                    measured: cpu,
+                    limit: 1.0,
+                    pass: cpu <= 1.0,
+                });
+            }
+            if let Some(uds) = periodic("uds-bincode") {
+                let ratio = uds.stats.p50_ns as f64 / p50.max(1.0);
+                out.push(TargetCheck {
+                    target: format!(
+                        "uds-bincode p50 / plumbing-predictive p50, scan1081, 40 Hz, {pinning} cores (>= 5)"
+                    ),
+                    measured: ratio,
+                    limit: 5.0,
+                    pass: ratio >= 5.0,
+                });
+            }
+        }
+    }
     for run in &r.pipeline.runs {
         if run.particles == 2000
+            && run.wake == "event"
             && let Some(s) = run.stages.get("scan_to_cmd")
         {
             {
@@ -141,7 +195,7 @@ pub fn terminal_table(r: &Report) -> String {
         );
         let _ = writeln!(
             s,
-            "{:<15} {:<9} {:>8} {:<13} {:<8} {:<8} {:>8} {:>8} {:>8} {:>8} {:>9} {:>7}",
+            "{:<19} {:<9} {:>8} {:<13} {:<8} {:<8} {:>8} {:>8} {:>8} {:>8} {:>9} {:>7} {:>6}",
             "transport",
             "payload",
             "bytes",
@@ -153,12 +207,13 @@ pub fn terminal_table(r: &Report) -> String {
             "p99",
             "p99.9",
             "max",
-            "n"
+            "n",
+            "cpu%"
         );
         for t in &r.transports {
             let _ = writeln!(
                 s,
-                "{:<15} {:<9} {:>8} {:<13} {:<8} {:<8} {:>8} {:>8} {:>8} {:>8} {:>9} {:>7}",
+                "{:<19} {:<9} {:>8} {:<13} {:<8} {:<8} {:>8} {:>8} {:>8} {:>8} {:>9} {:>7} {:>6}",
                 t.name,
                 t.payload,
                 t.payload_bytes,
@@ -170,7 +225,8 @@ pub fn terminal_table(r: &Report) -> String {
                 us(t.stats.p99_ns),
                 us(t.stats.p999_ns),
                 us(t.stats.max_ns),
-                t.stats.samples
+                t.stats.samples,
+                cpu(t.cpu_percent)
             );
         }
     }
@@ -182,15 +238,16 @@ pub fn terminal_table(r: &Report) -> String {
         );
         let _ = writeln!(
             s,
-            "{:>9} {:<14} {:>9} {:>9} {:>9} {:>9} {:>9} {:>7}",
-            "particles", "stage", "p50", "p90", "p99", "p99.9", "max", "n"
+            "{:>9} {:<10} {:<14} {:>9} {:>9} {:>9} {:>9} {:>9} {:>7}",
+            "particles", "wake", "stage", "p50", "p90", "p99", "p99.9", "max", "n"
         );
         for run in &r.pipeline.runs {
             for (stage, st) in ordered_stages(run) {
                 let _ = writeln!(
                     s,
-                    "{:>9} {:<14} {:>9} {:>9} {:>9} {:>9} {:>9} {:>7}",
+                    "{:>9} {:<10} {:<14} {:>9} {:>9} {:>9} {:>9} {:>9} {:>7}",
                     run.particles,
+                    run.wake,
                     stage,
                     us(st.p50_ns),
                     us(st.p90_ns),
@@ -217,6 +274,9 @@ pub fn terminal_table(r: &Report) -> String {
                     .map(|(k, v)| format!("{k} {}", us(*v)))
                     .collect();
                 let _ = writeln!(s, "{:>9} derived p50 (estimate): {}", "", parts.join(", "));
+            }
+            if !run.cpu_percent.is_empty() {
+                let _ = writeln!(s, "{:>9} cpu % of a core: {}", "", cpu_line(run));
             }
         }
     }
@@ -302,21 +362,24 @@ fn transport_markdown(r: &Report, s: &mut String) {
         s,
         "Transport, one process per endpoint, microseconds; `half_rtt` is half a ping-pong round trip, \
          `oneway` the sender's CLOCK_MONOTONIC stamp to the receiver's clock; {} iterations after {} warm-up. \
-         `bytes` is the shared-memory sample or the bincode encoding.\n",
-        r.settings.iterations, r.settings.warmup
+         `periodic` is one way with the sender publishing at {} Hz, paced by the simulator's timer, and the \
+         receiver idle between samples, {} s recorded after 1 s. \
+         `bytes` is the shared-memory sample or the bincode encoding; `receiver cpu %` is the receiver's \
+         CPU time over wall time while recording (100 = one core).\n",
+        r.settings.iterations, r.settings.warmup, r.settings.scan_hz, r.settings.periodic_seconds
     );
     let _ = writeln!(
         s,
-        "| transport | payload | bytes | wake-up | pinning | figure | p50 | p90 | p99 | p99.9 | max | samples |"
+        "| transport | payload | bytes | wake-up | pinning | figure | p50 | p90 | p99 | p99.9 | max | samples | receiver cpu % |"
     );
     let _ = writeln!(
         s,
-        "|---|---|---:|---|---|---|---:|---:|---:|---:|---:|---:|"
+        "|---|---|---:|---|---|---|---:|---:|---:|---:|---:|---:|---:|"
     );
     for t in &r.transports {
         let _ = writeln!(
             s,
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
             t.name,
             t.payload,
             t.payload_bytes,
@@ -328,7 +391,8 @@ fn transport_markdown(r: &Report, s: &mut String) {
             us(t.stats.p99_ns),
             us(t.stats.p999_ns),
             us(t.stats.max_ns),
-            t.stats.samples
+            t.stats.samples,
+            cpu(t.cpu_percent)
         );
     }
     let _ = writeln!(s);
@@ -338,9 +402,11 @@ fn transport_markdown(r: &Report, s: &mut String) {
 fn pipeline_markdown(r: &Report, s: &mut String) {
     let _ = writeln!(
         s,
-        "Pipeline: sim driver (realtime, {} Hz), estimator ({:?}), navigator, all event wake-up, \
-         scheduler {:?}; microseconds as seen by an observer process (each figure includes the \
-         observer's wake-up); {} s recorded after {} s warm-up per particle count.\n",
+        "Pipeline: sim driver (realtime, {} Hz), estimator ({:?}), navigator, scheduler {:?}; `wake` is \
+         how the estimator and the navigator wake for scan, odometry and pose; microseconds as seen by \
+         an observer process (event wake-up; each figure includes the observer's wake-up); {} s recorded \
+         after {} s warm-up per particle count and strategy; `cpu %` is each process's CPU time over \
+         the recorded time (100 = one core).\n",
         r.settings.scan_hz,
         r.settings.estimator_mode,
         r.settings.pipeline_sched,
@@ -349,15 +415,16 @@ fn pipeline_markdown(r: &Report, s: &mut String) {
     );
     let _ = writeln!(
         s,
-        "| particles | stage | p50 | p90 | p99 | p99.9 | max | samples |"
+        "| particles | wake | stage | p50 | p90 | p99 | p99.9 | max | samples |"
     );
-    let _ = writeln!(s, "|---:|---|---:|---:|---:|---:|---:|---:|");
+    let _ = writeln!(s, "|---:|---|---|---:|---:|---:|---:|---:|---:|");
     for run in &r.pipeline.runs {
         for (stage, st) in ordered_stages(run) {
             let _ = writeln!(
                 s,
-                "| {} | {} | {} | {} | {} | {} | {} | {} |",
+                "| {} | {} | {} | {} | {} | {} | {} | {} | {} |",
                 run.particles,
+                run.wake,
                 stage,
                 us(st.p50_ns),
                 us(st.p90_ns),
@@ -365,6 +432,23 @@ fn pipeline_markdown(r: &Report, s: &mut String) {
                 us(st.p999_ns),
                 us(st.max_ns),
                 st.samples
+            );
+        }
+    }
+    if r.pipeline
+        .runs
+        .iter()
+        .any(|run| !run.cpu_percent.is_empty())
+    {
+        let _ = writeln!(s, "\n| particles | wake | cpu % of a core |");
+        let _ = writeln!(s, "|---:|---|---|");
+        for run in &r.pipeline.runs {
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} |",
+                run.particles,
+                run.wake,
+                cpu_line(run)
             );
         }
     }
@@ -380,9 +464,9 @@ fn pipeline_markdown(r: &Report, s: &mut String) {
         );
         let _ = writeln!(
             s,
-            "| particles | driver -> estimator hop | estimator cycle | estimator -> navigator hop | navigator cycle |"
+            "| particles | wake | driver -> estimator hop | estimator cycle | estimator -> navigator hop | navigator cycle |"
         );
-        let _ = writeln!(s, "|---:|---:|---:|---:|---:|");
+        let _ = writeln!(s, "|---:|---|---:|---:|---:|---:|");
         for run in &r.pipeline.runs {
             let d = |k: &str| {
                 run.derived_p50_ns
@@ -391,8 +475,9 @@ fn pipeline_markdown(r: &Report, s: &mut String) {
             };
             let _ = writeln!(
                 s,
-                "| {} | {} | {} | {} | {} |",
+                "| {} | {} | {} | {} | {} | {} |",
                 run.particles,
+                run.wake,
                 d("driver_to_estimator_hop"),
                 d("estimator_cycle"),
                 d("estimator_to_navigator_hop"),

@@ -21,8 +21,11 @@ pub struct Settings {
     pub estimator_mode: EstimatorMode,
     /// Scheduling policy of the pipeline's processes.
     pub pipeline_sched: Sched,
-    /// Scan rate of the pipeline, Hz.
+    /// Scan rate of the pipeline and of the periodic runs' sender, Hz.
     pub scan_hz: f64,
+    /// Recorded seconds of each periodic run.
+    #[serde(default)]
+    pub periodic_seconds: f64,
     /// Recorded pipeline seconds per particle count.
     pub pipeline_seconds: f64,
     /// Pipeline warm-up seconds.
@@ -57,8 +60,12 @@ pub struct TransportResult {
     pub wakeup: String,
     /// `separate` or `same`.
     pub pinning: String,
-    /// `half_rtt` (half a ping-pong round trip) or `oneway` (sender stamp to receiver clock).
+    /// `half_rtt` (half a ping-pong round trip), `oneway` (sender stamp to
+    /// receiver clock, ping-pong) or `periodic` (one way, the sender at 40 Hz).
     pub method: String,
+    /// The receiver's CPU time over wall time while recording, percent of a core.
+    #[serde(default)]
+    pub cpu_percent: Option<f64>,
     /// The statistics.
     #[serde(flatten)]
     pub stats: Stats,

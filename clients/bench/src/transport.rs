@@ -42,6 +42,8 @@ use std::io::{Read, Write};
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
+mod periodic;
+
 /// Largest UDP payload on IPv4 (65 535 minus the IP and UDP headers).
 pub const UDP_MAX_PAYLOAD: usize = 65_507;
 
@@ -56,6 +58,12 @@ pub enum Transport {
     PlumbingEvent,
     /// The stack's plumbing, receiver busy-polls (the floor).
     PlumbingBusy,
+    /// The stack's plumbing, the receiver predicts the next sample and
+    /// polls around it (periodic runs only).
+    PlumbingPredictive,
+    /// The stack's plumbing, the receiver polls briefly after each sample
+    /// (periodic runs only).
+    PlumbingAdaptive,
     /// Bare iceoryx2 publish-subscribe with an event wake-up.
     Iceoryx2Event,
     /// Bare iceoryx2 publish-subscribe, receiver busy-polls.
@@ -67,7 +75,16 @@ pub enum Transport {
 }
 
 impl Transport {
-    /// All transports, in table order.
+    /// The transports of the periodic runs, in table order.
+    pub const PERIODIC: [Transport; 5] = [
+        Transport::PlumbingEvent,
+        Transport::PlumbingPredictive,
+        Transport::PlumbingAdaptive,
+        Transport::PlumbingBusy,
+        Transport::UdsBincode,
+    ];
+
+    /// The transports of the ping-pong runs, in table order.
     pub const ALL: [Transport; 6] = [
         Transport::PlumbingEvent,
         Transport::PlumbingBusy,
@@ -82,6 +99,8 @@ impl Transport {
         match self {
             Transport::PlumbingEvent => "plumbing-event",
             Transport::PlumbingBusy => "plumbing-busy",
+            Transport::PlumbingPredictive => "plumbing-predictive",
+            Transport::PlumbingAdaptive => "plumbing-adaptive",
             Transport::Iceoryx2Event => "iceoryx2-event",
             Transport::Iceoryx2Busy => "iceoryx2-busy",
             Transport::UdsBincode => "uds-bincode",
@@ -89,13 +108,38 @@ impl Transport {
         }
     }
 
-    /// How the receiver waits: `event`, `busy` or `blocking-read` (a kernel socket read).
+    /// How the receiver waits: `event`, `busy`, `predictive`, `adaptive`
+    /// or `blocking-read` (a kernel socket read).
     pub fn wakeup(self) -> &'static str {
         match self {
+            Transport::PlumbingPredictive => "predictive",
+            Transport::PlumbingAdaptive => "adaptive",
             Transport::PlumbingEvent | Transport::Iceoryx2Event => "event",
             Transport::PlumbingBusy | Transport::Iceoryx2Busy => "busy",
             Transport::UdsBincode | Transport::UdpBincode => "blocking-read",
         }
+    }
+
+    /// The plumbing's wake-up strategy of a receiver in a periodic run
+    /// (`None`: not a plumbing transport).
+    pub fn periodic_wake(self) -> Option<mfnav_plumbing::Wake> {
+        use mfnav_plumbing::Wake;
+        match self {
+            Transport::PlumbingEvent => Some(Wake::Event),
+            Transport::PlumbingPredictive => Some(Wake::Predictive),
+            Transport::PlumbingAdaptive => Some(Wake::Adaptive),
+            Transport::PlumbingBusy => Some(Wake::Busy),
+            _ => None,
+        }
+    }
+
+    /// Whether the transport has a ping-pong run (the predictive and
+    /// adaptive receivers only make sense against a periodic sender).
+    pub fn pingpong(self) -> bool {
+        !matches!(
+            self,
+            Transport::PlumbingPredictive | Transport::PlumbingAdaptive
+        )
     }
 
     /// True for the shared-memory transports.
@@ -164,7 +208,12 @@ pub struct EndpointArgs {
     /// Socket address: the Unix socket path, or pong's UDP port for ping.
     #[arg(long)]
     pub addr: Option<String>,
-    /// Samples are written to `<out>.rtt` and `<out>.oneway` (u64 LE, ns).
+    /// Periodic mode: ping sends one message per period (µs), one way; pong
+    /// only receives and measures its CPU time.
+    #[arg(long)]
+    pub period_us: Option<u64>,
+    /// Samples are written to `<out>.rtt` and `<out>.oneway` (u64 LE, ns),
+    /// the receiver's CPU percent to `<out>.cpu`.
     #[arg(long)]
     pub out: PathBuf,
 }
@@ -174,6 +223,8 @@ pub struct EndpointArgs {
 struct Recorded {
     half_rtt: Vec<u64>,
     oneway: Vec<u64>,
+    /// The receiver's CPU time over wall time while recording, percent.
+    cpu_percent: Option<f64>,
 }
 
 /// Runs one endpoint to completion (the body of the endpoint process).
@@ -181,13 +232,26 @@ pub fn run_endpoint(args: &EndpointArgs) -> anyhow::Result<()> {
     if let Some(cpu) = args.cpu {
         mfnav_plumbing::pin_to(cpu).with_context(|| format!("pinning to CPU {cpu}"))?;
     }
-    let rec = match args.payload {
-        PayloadKind::Scan => dispatch::<LaserScan>(args)?,
-        PayloadKind::Blob64k => dispatch::<Blob64K>(args)?,
-        PayloadKind::Blob1m => dispatch::<Blob1M>(args)?,
+    let rec = match (args.payload, args.period_us) {
+        (PayloadKind::Scan, None) => dispatch::<LaserScan>(args)?,
+        (PayloadKind::Blob64k, None) => dispatch::<Blob64K>(args)?,
+        (PayloadKind::Blob1m, None) => dispatch::<Blob1M>(args)?,
+        (p, Some(us)) => {
+            let period = Duration::from_micros(us.max(1));
+            match p {
+                PayloadKind::Scan => periodic::run::<LaserScan>(args, period)?,
+                PayloadKind::Blob64k => periodic::run::<Blob64K>(args, period)?,
+                PayloadKind::Blob1m => periodic::run::<Blob1M>(args, period)?,
+            }
+        }
     };
     write_samples(&args.out.with_extension("rtt"), &rec.half_rtt)?;
     write_samples(&args.out.with_extension("oneway"), &rec.oneway)?;
+    if let Some(cpu) = rec.cpu_percent {
+        let path = args.out.with_extension("cpu");
+        std::fs::write(&path, format!("{cpu}\n"))
+            .with_context(|| format!("writing {}", path.display()))?;
+    }
     println!("done");
     Ok(())
 }
@@ -221,6 +285,12 @@ fn dispatch<P: Payload>(args: &EndpointArgs) -> anyhow::Result<Recorded> {
         Transport::PlumbingBusy => {
             let link = PlumbingBusy::<P>::open(args)?;
             drive(link, args, total)
+        }
+        Transport::PlumbingPredictive | Transport::PlumbingAdaptive => {
+            bail!(
+                "{} runs only against a periodic sender (--period-us)",
+                args.transport
+            )
         }
         Transport::Iceoryx2Event | Transport::Iceoryx2Busy => {
             let link = RawIceoryx2::<P>::open(args)?;
@@ -292,6 +362,7 @@ trait Link {
 fn drive(mut link: impl Link, args: &EndpointArgs, total: u64) -> anyhow::Result<Recorded> {
     link.connect()?;
     let mut rec = Recorded::default();
+    let mut cpu = periodic::CpuMeter::default();
     let progress = Progress::new(total);
     for i in 0..total {
         match args.role {
@@ -309,12 +380,14 @@ fn drive(mut link: impl Link, args: &EndpointArgs, total: u64) -> anyhow::Result
                 link.send()?;
                 if i >= args.warmup {
                     rec.oneway.push(rx.saturating_sub(stamp));
+                    cpu.sample();
                 }
             }
         }
         link.housekeeping()?;
         progress.tick(args.role, i);
     }
+    rec.cpu_percent = cpu.percent();
     Ok(rec)
 }
 
@@ -357,6 +430,7 @@ fn plumbing_event<P: Payload>(args: &EndpointArgs, total: u64) -> anyhow::Result
         })
     };
     let mut rec = Recorded::default();
+    let mut cpu = periodic::CpuMeter::default();
     let progress = Progress::new(total);
     let mut i = 0u64;
     let mut t0 = 0u64;
@@ -392,6 +466,7 @@ fn plumbing_event<P: Payload>(args: &EndpointArgs, total: u64) -> anyhow::Result
                                 send()?;
                                 if i >= args.warmup {
                                     rec.oneway.push(rx.saturating_sub(stamp));
+                                    cpu.sample();
                                 }
                                 i += 1;
                                 if i == total {
@@ -422,6 +497,7 @@ fn plumbing_event<P: Payload>(args: &EndpointArgs, total: u64) -> anyhow::Result
     if i < total {
         bail!("interrupted after {i} of {total} iterations");
     }
+    rec.cpu_percent = cpu.percent();
     Ok(rec)
 }
 

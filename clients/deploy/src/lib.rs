@@ -100,6 +100,12 @@ pub struct ProcessSpec {
     /// run's outcome (the simulator or log replay driver).
     #[serde(default)]
     pub ends_run: bool,
+    /// How the process wakes for each of its inputs, e.g.
+    /// `wake = { scan = "predictive" }` (passed as `--wake scan=predictive`;
+    /// strategies: event, predictive, adaptive, busy). Inputs not named wait
+    /// on their events.
+    #[serde(default)]
+    pub wake: std::collections::BTreeMap<String, String>,
 }
 
 /// The world files, for argument substitution and the report.
@@ -289,6 +295,10 @@ pub fn command_line_with(
         command.push("--config".into());
         command.push(base.join(c).display().to_string());
     }
+    for (input, wake) in &p.wake {
+        command.push("--wake".into());
+        command.push(format!("{input}={wake}"));
+    }
     for a in &p.args {
         let a = substitute(a, d, base);
         let negative_value =
@@ -372,6 +382,18 @@ pub fn validate_with(d: &Descriptor, base: &Path, programs: &Programs<'_>) -> Ve
                 "process {:?}: a process that ends the run cannot be restarted",
                 p.name
             ));
+        }
+        for (input, wake) in &p.wake {
+            if let Err(e) = wake.parse::<mfnav_plumbing::Wake>() {
+                problems.push(format!("process {:?}: wake.{input}: {e}", p.name));
+            }
+            if !p.subscribes.iter().any(|t| t == input) {
+                problems.push(format!(
+                    "process {:?}: wake.{input}: not one of the topics it subscribes ({})",
+                    p.name,
+                    p.subscribes.join(", ")
+                ));
+            }
         }
         let allowed = mfnav_plumbing::allowed_cpus();
         for c in &p.cpus {

@@ -30,6 +30,7 @@ use mfnav_estimation::{
 };
 use mfnav_geom::{Point2, Pose2};
 use mfnav_plumbing::bridge::{odom_from_msg, scan_view};
+use mfnav_plumbing::wake::WakePlan;
 use mfnav_plumbing::{
     Control, LoopEvent, LoopExit, Publisher, Received, Stack, Subscriber, Throttle, WaitLoop,
 };
@@ -69,6 +70,11 @@ struct Args {
     /// Publish the particle cloud every N scans (0: never).
     #[arg(long, default_value_t = 10)]
     particles_every: u64,
+    /// How to wake for an input, `INPUT=STRATEGY` (inputs: scan, odom;
+    /// strategies: event, predictive, adaptive, busy); repeatable or comma
+    /// separated. Inputs not named wait on their events.
+    #[arg(long, value_parser = mfnav_plumbing::wake::parse_choice, value_delimiter = ',')]
+    wake: Vec<(String, mfnav_plumbing::Wake)>,
     /// Only check the arguments and the files they name, then exit (what
     /// `mfnav up --check` runs).
     #[arg(long)]
@@ -123,6 +129,7 @@ where
 }
 
 fn run(args: Args) -> anyhow::Result<()> {
+    let wake = WakePlan::new(&args.wake, &["scan", "odom"]).map_err(anyhow::Error::msg)?;
     let mut cycle = build(&args)?;
     if args.check {
         return Ok(());
@@ -134,6 +141,7 @@ fn run(args: Args) -> anyhow::Result<()> {
         cycle: &mut cycle,
         odom_warnings: Throttle::per_second(),
         scan_warnings: Throttle::per_second(),
+        wake,
     };
     let exit = edge.run().context("estimator cycle failed")?;
     let c = cycle.estimator().counters();
@@ -211,20 +219,17 @@ struct Edge<'a> {
     cycle: &'a mut EstimatorCycle,
     odom_warnings: Throttle,
     scan_warnings: Throttle,
+    wake: WakePlan,
 }
 
 impl Edge<'_> {
     fn run(&mut self) -> anyhow::Result<LoopExit> {
         let p = self.ports;
         let mut waits = WaitLoop::new();
-        for listener in [
-            p.scans.listener(),
-            p.odoms.listener(),
-            p.gnss.listener(),
-            p.status.listener(),
-        ] {
-            waits.input(listener, None);
-        }
+        waits.subscriber(&p.scans, None, self.wake.of("scan"));
+        waits.subscriber(&p.odoms, None, self.wake.of("odom"));
+        waits.input(p.gnss.listener(), None);
+        waits.input(p.status.listener(), None);
         waits.try_run(|event| -> anyhow::Result<Control> {
             if let LoopEvent::Ready(_) = event {
                 // Skip requests first: the navigator publishes its status

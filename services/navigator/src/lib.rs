@@ -44,6 +44,11 @@ struct Args {
     /// for its slowest member there.
     #[arg(long)]
     deadline_ms: Option<u64>,
+    /// How to wake for an input, `INPUT=STRATEGY` (inputs: pose, scan;
+    /// strategies: event, predictive, adaptive, busy); repeatable or comma
+    /// separated. Inputs not named wait on their events.
+    #[arg(long, value_parser = mfnav_plumbing::wake::parse_choice, value_delimiter = ',')]
+    wake: Vec<(String, mfnav_plumbing::Wake)>,
     /// Only check the arguments and the files they name, then exit (what
     /// `mfnav up --check` runs).
     #[arg(long)]
@@ -112,6 +117,8 @@ fn run(args: Args) -> anyhow::Result<()> {
     let config: StackFile<Ignored, Ignored, PlannerParams> =
         StackFile::load_or_default(args.config.as_deref())?;
     let mut navigator = Navigator::new(config.planner).context("planner parameters")?;
+    let wake = mfnav_plumbing::wake::WakePlan::new(&args.wake, &["pose", "scan"])
+        .map_err(anyhow::Error::msg)?;
     if args.check {
         return Ok(());
     }
@@ -131,8 +138,8 @@ fn run(args: Args) -> anyhow::Result<()> {
         .deadline_ms
         .map_or(args.mode.deadline(), |ms| Duration::from_millis(ms.max(1)));
     let mut waits = WaitLoop::new();
-    let pose_in = waits.input(poses.listener(), Some(deadline));
-    let scan_in = waits.input(scans.listener(), Some(deadline));
+    let pose_in = waits.subscriber(&poses, Some(deadline), wake.of("pose"));
+    let scan_in = waits.subscriber(&scans, Some(deadline), wake.of("scan"));
     let mut last_scan: Option<Received<LaserScan>> = None;
     let mut course: Option<CourseState> = None;
 

@@ -14,8 +14,10 @@
 //! - [`bridge`] converts between wire messages and the pure `mfnav-geom` types
 //!   the algorithms use, losslessly.
 //!
-//! Nothing here sleeps or polls; the only busy loop is
-//! [`Subscriber::spin_receive`], meant for the latency benchmark's floor.
+//! Inputs wait on their events by default. [`WaitLoop::subscriber`] can
+//! instead predict a periodic input's next sample and poll for it in a short
+//! window, poll briefly after each sample of a bursty one, or busy-poll
+//! (see [`Wake`]); [`Subscriber::spin_receive`] is the benchmark's floor.
 
 // Unsafe code is allowed only where an item says so, with its reason.
 #![deny(unsafe_code)]
@@ -26,7 +28,9 @@ pub mod lockstep;
 mod ports;
 pub mod process;
 mod throttle;
+mod timerfd;
 mod wait;
+pub mod wake;
 
 pub use error::PlumbingError;
 pub use lockstep::{Answer, AnswerWait};
@@ -35,7 +39,9 @@ pub use ports::{
 };
 pub use process::{ChildProcess, SpawnOptions, allowed_cpus, describe_exit, pin_to};
 pub use throttle::Throttle;
+pub use timerfd::monotonic_ns;
 pub use wait::{Control, LoopEvent, LoopExit, WaitLoop};
+pub use wake::Wake;
 
 pub use ipc_types;
 

@@ -575,6 +575,13 @@ impl<M: Message> Subscriber<M> {
         Ok(last)
     }
 
+    /// True when samples (valid or not) wait in the buffer: a few loads from
+    /// shared memory, no syscall. A connection failure also answers true, so
+    /// that the caller's `drain` reports it.
+    pub fn has_samples(&self) -> bool {
+        self.port.has_samples().unwrap_or(true)
+    }
+
     /// Busy-polls until a valid sample arrives and hands it to `on_sample`.
     /// Only for the latency benchmark's floor: it burns a core.
     pub fn spin_receive(&self, on_sample: impl FnOnce(&M)) -> Result<(), PlumbingError> {

@@ -1,10 +1,14 @@
 //! The event loop every process runs.
 
 use crate::PlumbingError;
+use crate::Subscriber;
+use crate::timerfd::{TimerFd, monotonic_ns};
+use crate::wake::{AdaptiveSpin, ArrivalPredictor, Found, Wake};
 use iceoryx2::port::listener::Listener;
 use iceoryx2::prelude::*;
 use iceoryx2::waitset::WaitSetRunResult;
 use iceoryx2_bb_posix::signal::{NonFatalFetchableSignal, SignalHandler};
+use ipc_types::Message;
 use std::time::Duration;
 
 /// What woke the loop.
@@ -39,10 +43,21 @@ pub enum LoopExit {
     Stopped,
 }
 
-/// One input of the loop: a listener with an optional deadline.
-pub struct Input<'a> {
+/// One input of the loop: a listener with an optional deadline, and how
+/// the loop waits for it.
+struct Input<'a> {
     listener: &'a Listener<ipc::Service>,
     deadline: Option<Duration>,
+    wake: Wake,
+    /// True when the input's buffer holds a sample (for every strategy but
+    /// [`Wake::Event`]).
+    probe: Option<Box<dyn Fn() -> bool + 'a>>,
+}
+
+impl Input<'_> {
+    fn has_samples(&self) -> bool {
+        self.probe.as_ref().is_none_or(|p| p())
+    }
 }
 
 /// Waits on an iceoryx2 `WaitSet` and dispatches wake-ups.
@@ -57,6 +72,23 @@ impl<'a> Default for WaitLoop<'a> {
     }
 }
 
+/// What one `WaitSet` wake-up reported, collected inside iceoryx2's callback
+/// and handled after it (the poll windows call back outside it).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Fired {
+    Input(usize),
+    Deadline(usize),
+    Timer(usize),
+    Window,
+}
+
+/// The learning state of one input.
+enum Learner {
+    None,
+    Predictive(ArrivalPredictor),
+    Adaptive(AdaptiveSpin),
+}
+
 impl<'a> WaitLoop<'a> {
     /// A loop with no inputs yet.
     pub fn new() -> Self {
@@ -66,18 +98,44 @@ impl<'a> WaitLoop<'a> {
         }
     }
 
-    /// Adds an input (a subscriber's listener); returns its index for
-    /// [`LoopEvent::Ready`] / [`LoopEvent::DeadlineMissed`].
+    /// Adds an input (a subscriber's listener) woken by its event; returns
+    /// its index for [`LoopEvent::Ready`] / [`LoopEvent::DeadlineMissed`].
     pub fn input(
         &mut self,
         listener: &'a Listener<ipc::Service>,
         deadline: Option<Duration>,
     ) -> usize {
-        self.inputs.push(Input { listener, deadline });
+        self.inputs.push(Input {
+            listener,
+            deadline,
+            wake: Wake::Event,
+            probe: None,
+        });
+        self.inputs.len() - 1
+    }
+
+    /// Adds a subscriber as an input woken by `wake` (see [`Wake`]); returns
+    /// its index as [`WaitLoop::input`] does. Under every strategy the
+    /// callback sees [`LoopEvent::Ready`] only when samples are waiting.
+    pub fn subscriber<M: Message>(
+        &mut self,
+        subscriber: &'a Subscriber<M>,
+        deadline: Option<Duration>,
+        wake: Wake,
+    ) -> usize {
+        self.inputs.push(Input {
+            listener: subscriber.listener(),
+            deadline,
+            wake,
+            probe: (wake != Wake::Event)
+                .then(|| Box::new(move || subscriber.has_samples()) as Box<dyn Fn() -> bool + 'a>),
+        });
         self.inputs.len() - 1
     }
 
     /// Adds a periodic timer; returns its index for [`LoopEvent::Timer`].
+    /// It ticks on a nanosecond grid (a timerfd), not on epoll's
+    /// milliseconds.
     pub fn timer(&mut self, period: Duration) -> usize {
         self.timers.push(period);
         self.timers.len() - 1
@@ -87,7 +145,10 @@ impl<'a> WaitLoop<'a> {
     ///
     /// On a notification the listener is drained first (so the wait set does
     /// not wake again for the same event), then `on_event(Ready(i))` is called,
-    /// which should drain the subscriber.
+    /// which should drain the subscriber. Inputs added with
+    /// [`WaitLoop::subscriber`] may instead be found by polling (their
+    /// notification is then consumed by the next wait, which keeps their
+    /// deadline honest, and does not call back again).
     pub fn run(
         &self,
         mut on_event: impl FnMut(LoopEvent) -> Control,
@@ -105,38 +166,57 @@ impl<'a> WaitLoop<'a> {
             .map_err(|e| wait_err(&e))?;
             input_guards.push(guard);
         }
-        let mut timer_guards = Vec::with_capacity(self.timers.len());
-        for period in &self.timers {
-            timer_guards.push(waitset.attach_interval(*period).map_err(|e| wait_err(&e))?);
+        let timer_fds = self
+            .timers
+            .iter()
+            .map(|period| {
+                let t = TimerFd::new()?;
+                t.arm_periodic(*period)?;
+                Ok(t)
+            })
+            .collect::<Result<Vec<_>, PlumbingError>>()?;
+        let mut timer_guards = Vec::with_capacity(timer_fds.len());
+        for t in &timer_fds {
+            timer_guards.push(waitset.attach_notification(t).map_err(|e| wait_err(&e))?);
         }
-        let mut listener_error = None;
-        let mut on_wake = |id: iceoryx2::waitset::WaitSetAttachmentId<ipc::Service>| {
-            for (i, guard) in input_guards.iter().enumerate() {
-                if id.has_event_from(guard) {
-                    // Consume the notifications; the samples stay queued.
-                    if let Err(e) = self.inputs[i].listener.try_wait(|_| {}) {
-                        listener_error = Some(format!("{e:?}"));
-                        return CallbackProgression::Stop;
+        let window_timer = TimerFd::new()?;
+        let window_guard = waitset
+            .attach_notification(&window_timer)
+            .map_err(|e| wait_err(&e))?;
+        let mut poller = Poller::new(&self.inputs);
+
+        let mut fired = Vec::with_capacity(8);
+        let result = 'outer: loop {
+            let busy = poller.has_busy();
+            if !busy {
+                poller.arm(&window_timer)?;
+            }
+            fired.clear();
+            let collect = |id: iceoryx2::waitset::WaitSetAttachmentId<ipc::Service>| {
+                for (i, guard) in input_guards.iter().enumerate() {
+                    if id.has_event_from(guard) {
+                        fired.push(Fired::Input(i));
+                    } else if id.has_missed_deadline(guard) {
+                        fired.push(Fired::Deadline(i));
                     }
-                    return progression(on_event(LoopEvent::Ready(i)));
                 }
-                if id.has_missed_deadline(guard) {
-                    return progression(on_event(LoopEvent::DeadlineMissed(i)));
+                for (i, guard) in timer_guards.iter().enumerate() {
+                    if id.has_event_from(guard) {
+                        fired.push(Fired::Timer(i));
+                    }
                 }
-            }
-            for (i, guard) in timer_guards.iter().enumerate() {
-                if id.has_event_from(guard) {
-                    return progression(on_event(LoopEvent::Timer(i)));
+                if id.has_event_from(&window_guard) {
+                    fired.push(Fired::Window);
                 }
-            }
-            CallbackProgression::Continue
-        };
-        let result = loop {
-            match waitset
-                .wait_and_process_once(&mut on_wake)
-                .map_err(|e| wait_err(&e))?
-            {
-                WaitSetRunResult::AllEventsHandled => continue,
+                CallbackProgression::Continue
+            };
+            let waited = if busy {
+                waitset.wait_and_process_once_with_timeout(collect, Duration::ZERO)
+            } else {
+                waitset.wait_and_process_once(collect)
+            };
+            match waited.map_err(|e| wait_err(&e))? {
+                WaitSetRunResult::AllEventsHandled => {}
                 // The wait returns "interrupted" for any signal that ends an
                 // epoll wait with EINTR, SIGCONT and SIGCHLD included. Only
                 // SIGINT and SIGTERM end the loop: a process resumed after
@@ -150,15 +230,270 @@ impl<'a> WaitLoop<'a> {
                 },
                 other => break other,
             }
+            for f in fired.iter().copied() {
+                let control = match f {
+                    Fired::Input(i) => {
+                        // Consume the notifications; the samples stay queued.
+                        if let Err(e) = self.inputs[i].listener.try_wait(|_| {}) {
+                            return Err(PlumbingError::Wait(format!("listener failed: {e:?}")));
+                        }
+                        poller.by_event(i, &mut on_event)
+                    }
+                    Fired::Deadline(i) => on_event(LoopEvent::DeadlineMissed(i)),
+                    Fired::Timer(i) => {
+                        timer_fds[i].clear();
+                        on_event(LoopEvent::Timer(i))
+                    }
+                    Fired::Window => {
+                        window_timer.clear();
+                        poller.poll_windows(&mut on_event)
+                    }
+                };
+                if control == Control::Stop {
+                    break 'outer WaitSetRunResult::StopRequest;
+                }
+            }
+            if busy && poller.poll_busy(&mut on_event) == Control::Stop {
+                break WaitSetRunResult::StopRequest;
+            }
         };
-        if let Some(e) = listener_error {
-            return Err(PlumbingError::Wait(format!("listener failed: {e}")));
-        }
+        poller.log_stats();
         Ok(match result {
             WaitSetRunResult::Interrupt => LoopExit::Interrupted,
             WaitSetRunResult::TerminationRequest => LoopExit::Terminated,
             WaitSetRunResult::StopRequest | WaitSetRunResult::AllEventsHandled => LoopExit::Stopped,
         })
+    }
+}
+
+/// The polling side of the loop: the learners of the inputs and the
+/// windows they ask for.
+struct Poller<'l, 'a> {
+    inputs: &'l [Input<'a>],
+    learners: Vec<Learner>,
+    /// The window timer's lead over the earliest window: how late the timer
+    /// wakes the process, learned (mean lateness + 2 mean deviations).
+    lead: Lead,
+    /// Monotonic time the window timer was armed for.
+    armed_for: Option<u64>,
+}
+
+/// Running mean and mean absolute deviation of the window timer's lateness.
+struct Lead {
+    mean_ns: f64,
+    dev_ns: f64,
+}
+
+impl Lead {
+    fn ns(&self) -> u64 {
+        (self.mean_ns + 2.0 * self.dev_ns) as u64
+    }
+    fn observe(&mut self, late_ns: f64) {
+        // A wake-up late by more than a millisecond is a preemption, not the
+        // hand-over to learn.
+        let late_ns = late_ns.clamp(0.0, 1_000_000.0);
+        self.dev_ns += ((late_ns - self.mean_ns).abs() - self.dev_ns) / 16.0;
+        self.mean_ns += (late_ns - self.mean_ns) / 16.0;
+    }
+}
+
+impl<'l, 'a> Poller<'l, 'a> {
+    fn new(inputs: &'l [Input<'a>]) -> Self {
+        let learners = inputs
+            .iter()
+            .map(|i| match i.wake {
+                Wake::Predictive => Learner::Predictive(ArrivalPredictor::new()),
+                Wake::Adaptive => Learner::Adaptive(AdaptiveSpin::default()),
+                Wake::Event | Wake::Busy => Learner::None,
+            })
+            .collect();
+        Self {
+            inputs,
+            learners,
+            // A first guess of a VM's timer wake-up; learned from the first
+            // windows on.
+            lead: Lead {
+                mean_ns: 30_000.0,
+                dev_ns: 10_000.0,
+            },
+            armed_for: None,
+        }
+    }
+
+    fn has_busy(&self) -> bool {
+        self.inputs.iter().any(|i| i.wake == Wake::Busy)
+    }
+
+    /// Arms the window timer for the earliest window, less the timer's lead.
+    fn arm(&mut self, timer: &TimerFd) -> Result<(), PlumbingError> {
+        let now = monotonic_ns();
+        let mut earliest: Option<u64> = None;
+        for learner in &mut self.learners {
+            if let Learner::Predictive(p) = learner {
+                if let Some((_, close)) = p.window()
+                    && close < now
+                {
+                    p.window_missed(now);
+                }
+                if let Some((open, _)) = p.window() {
+                    earliest = Some(earliest.map_or(open, |e: u64| e.min(open)));
+                }
+            }
+        }
+        match earliest {
+            Some(open) => {
+                let at = open.saturating_sub(self.lead.ns());
+                if self.armed_for != Some(at) {
+                    timer.arm_at(at)?;
+                    self.armed_for = Some(at);
+                }
+            }
+            None if self.armed_for.is_some() => {
+                timer.disarm()?;
+                self.armed_for = None;
+            }
+            None => {}
+        }
+        Ok(())
+    }
+
+    /// Input `i` was notified.
+    fn by_event(&mut self, i: usize, on_event: &mut impl FnMut(LoopEvent) -> Control) -> Control {
+        let input = &self.inputs[i];
+        // A sample found by polling leaves its notification behind.
+        if !input.has_samples() {
+            return Control::Continue;
+        }
+        let now = monotonic_ns();
+        match &mut self.learners[i] {
+            Learner::Predictive(p) => p.arrived(now, Found::Event),
+            Learner::Adaptive(a) => a.arrived(now, Found::Event),
+            Learner::None => {}
+        }
+        if on_event(LoopEvent::Ready(i)) == Control::Stop {
+            return Control::Stop;
+        }
+        self.after_sample(i, on_event)
+    }
+
+    /// Adaptive inputs: poll a learned while for the next sample of a burst.
+    fn after_sample(
+        &mut self,
+        i: usize,
+        on_event: &mut impl FnMut(LoopEvent) -> Control,
+    ) -> Control {
+        let Learner::Adaptive(a) = &mut self.learners[i] else {
+            return Control::Continue;
+        };
+        loop {
+            let spin = a.spin_ns();
+            if spin == 0 {
+                return Control::Continue;
+            }
+            let until = monotonic_ns() + spin;
+            let found = loop {
+                if self.inputs[i].has_samples() {
+                    break Some(monotonic_ns());
+                }
+                if monotonic_ns() >= until {
+                    break None;
+                }
+                std::hint::spin_loop();
+            };
+            let Some(t) = found else {
+                return Control::Continue;
+            };
+            a.arrived(t, Found::Polling);
+            if on_event(LoopEvent::Ready(i)) == Control::Stop {
+                return Control::Stop;
+            }
+        }
+    }
+
+    /// The window timer fired: poll every open window until its sample is
+    /// there or it closes.
+    fn poll_windows(&mut self, on_event: &mut impl FnMut(LoopEvent) -> Control) -> Control {
+        let start = monotonic_ns();
+        if let Some(armed) = self.armed_for.take() {
+            self.lead.observe(start as f64 - armed as f64);
+        }
+        loop {
+            let now = monotonic_ns();
+            let mut open_windows = 0;
+            for i in 0..self.inputs.len() {
+                let Learner::Predictive(p) = &mut self.learners[i] else {
+                    continue;
+                };
+                let Some((open, close)) = p.window() else {
+                    continue;
+                };
+                if now < open {
+                    continue;
+                }
+                if self.inputs[i].has_samples() {
+                    p.arrived(now, Found::Polling);
+                    p.polled(now.saturating_sub(start.max(open)));
+                    if on_event(LoopEvent::Ready(i)) == Control::Stop {
+                        return Control::Stop;
+                    }
+                } else if now > close {
+                    p.polled(close.saturating_sub(start.max(open)));
+                    p.window_missed(now);
+                } else {
+                    open_windows += 1;
+                }
+            }
+            if open_windows == 0 {
+                return Control::Continue;
+            }
+            std::hint::spin_loop();
+        }
+    }
+
+    /// Busy inputs: one pass over their buffers.
+    fn poll_busy(&mut self, on_event: &mut impl FnMut(LoopEvent) -> Control) -> Control {
+        // Many polls per zero-timeout wait: the wait is a syscall, the poll
+        // a few loads from shared memory.
+        for _ in 0..256 {
+            for (i, input) in self.inputs.iter().enumerate() {
+                if input.wake == Wake::Busy
+                    && input.has_samples()
+                    && on_event(LoopEvent::Ready(i)) == Control::Stop
+                {
+                    return Control::Stop;
+                }
+            }
+            std::hint::spin_loop();
+        }
+        Control::Continue
+    }
+
+    fn log_stats(&self) {
+        for (i, learner) in self.learners.iter().enumerate() {
+            match learner {
+                Learner::Predictive(p) => {
+                    let s = p.stats();
+                    tracing::debug!(
+                        input = i,
+                        period_us = p.period_ns().map(|p| p / 1e3),
+                        caught = s.caught,
+                        early = s.early,
+                        late = s.late,
+                        busy = s.busy,
+                        learning = s.learning,
+                        polled_ms = s.polled_ns as f64 / 1e6,
+                        "predictive wake-up"
+                    );
+                }
+                Learner::Adaptive(a) => tracing::debug!(
+                    input = i,
+                    caught = a.caught,
+                    by_event = a.by_event,
+                    "adaptive wake-up"
+                ),
+                Learner::None => {}
+            }
+        }
     }
 }
 
@@ -178,12 +513,5 @@ impl<'a> WaitLoop<'a> {
             }
         })?;
         failure.map_or(Ok(exit), Err)
-    }
-}
-
-fn progression(c: Control) -> CallbackProgression {
-    match c {
-        Control::Continue => CallbackProgression::Continue,
-        Control::Stop => CallbackProgression::Stop,
     }
 }

@@ -174,3 +174,80 @@ fn publish_overwrite_hands_out_earlier_content_and_publish_with_zeros() {
         .publish_with(|m| assert_eq!(m.linear, 0.0))
         .unwrap();
 }
+
+/// The talker at 40 Hz, the listener waking with `wake`: every sample comes
+/// once, in order, no wake-up finds an empty buffer, and the polling never
+/// starves a deadline (notifications still reset it).
+fn every_sample_once_with(wake: &str) {
+    let ns = unique_namespace(&format!("wake-{wake}"));
+    let mut listener_cmd = Command::new(LISTENER);
+    listener_cmd.args(["--namespace", &ns, "--wake", wake, "--deadline-ms", "1000"]);
+    let mut listener = Child::spawn("listener", listener_cmd).unwrap();
+    assert!(
+        listener
+            .wait_for_line(Duration::from_secs(20), |l| l == "ready")
+            .is_some(),
+        "listener did not subscribe"
+    );
+    let count = 80;
+    let mut talker_cmd = Command::new(TALKER);
+    talker_cmd.args([
+        "--namespace",
+        &ns,
+        "--count",
+        &count.to_string(),
+        "--period-ms",
+        "25",
+    ]);
+    let mut talker = Child::spawn("talker", talker_cmd).unwrap();
+    let last_scan = format!("scan {} ", count - 1);
+    assert!(
+        listener
+            .wait_for_line(Duration::from_secs(60), |l| l.starts_with(&last_scan))
+            .is_some(),
+        "the last scan never arrived ({wake})"
+    );
+    let during: Vec<String> = listener.lines().to_vec();
+    assert!(talker.terminate(Duration::from_secs(10)).success());
+    assert!(
+        listener.terminate(Duration::from_secs(10)).success(),
+        "{wake}"
+    );
+    listener.wait_for_line(Duration::from_secs(5), |l| l.starts_with("summary"));
+    let all = listener.lines().to_vec();
+    assert!(
+        !during.iter().any(|l| l.starts_with("deadline-missed")),
+        "{wake}: a deadline was missed while samples flowed"
+    );
+    for kind in ["odom", "scan"] {
+        let seqs: Vec<u64> = all
+            .iter()
+            .filter(|l| l.starts_with(&format!("{kind} ")))
+            .map(|l| l.split(' ').nth(1).unwrap().parse().unwrap())
+            .collect();
+        assert_eq!(seqs, (0..count).collect::<Vec<u64>>(), "{wake}: {kind}");
+    }
+    let summary = all
+        .iter()
+        .find(|l| l.starts_with("summary"))
+        .expect("summary line");
+    assert!(
+        summary.contains("empty=0 dropped=0 errors=0"),
+        "{wake}: {summary}"
+    );
+}
+
+#[test]
+fn predictive_wake_up_delivers_every_sample_once_in_order() {
+    every_sample_once_with("predictive");
+}
+
+#[test]
+fn adaptive_wake_up_delivers_every_sample_once_in_order() {
+    every_sample_once_with("adaptive");
+}
+
+#[test]
+fn busy_wake_up_delivers_every_sample_once_in_order() {
+    every_sample_once_with("busy");
+}

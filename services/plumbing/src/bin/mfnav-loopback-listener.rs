@@ -1,15 +1,18 @@
 //! Receives what `mfnav-loopback-talker` publishes and checks it: every
 //! sample's content against the known pattern, and that sequence numbers and
 //! stamps only increase. Prints `ready` once subscribed, one line per sample,
-//! and a summary line on SIGINT/SIGTERM; exits 0 when all it saw was right.
+//! `deadline-missed` when an input's `--deadline-ms` passes without a
+//! sample, and a summary line on SIGINT/SIGTERM (with `empty=N`, the
+//! wake-ups that found no sample); exits 0 when all it saw was right.
 
 #![forbid(unsafe_code)]
 
 use anyhow::Context;
 use clap::Parser;
 use ipc_types::{LaserScan, Message, Odometry};
-use mfnav_plumbing::{Control, LoopEvent, Stack, WaitLoop};
+use mfnav_plumbing::{Control, LoopEvent, Stack, WaitLoop, Wake};
 use std::io::Write;
+use std::time::Duration;
 
 #[derive(Parser)]
 #[command(
@@ -20,6 +23,12 @@ struct Args {
     /// Namespace of the services.
     #[arg(long, default_value = ipc_types::DEFAULT_NAMESPACE)]
     namespace: String,
+    /// How to wake for both inputs (event, predictive, adaptive, busy).
+    #[arg(long, default_value = "event")]
+    wake: Wake,
+    /// Deadline on both inputs, milliseconds.
+    #[arg(long)]
+    deadline_ms: Option<u64>,
 }
 
 fn main() -> anyhow::Result<()> {
@@ -33,11 +42,15 @@ fn main() -> anyhow::Result<()> {
 
     let mut errors = Vec::new();
     let (mut last_odom, mut last_scan) = (None::<u64>, None::<u64>);
-    let (mut odoms, mut scans) = (0u64, 0u64);
+    let (mut odoms, mut scans, mut empty) = (0u64, 0u64, 0u64);
+    let deadline = args.deadline_ms.map(Duration::from_millis);
     let mut waits = WaitLoop::new();
-    let odom_input = waits.input(odom.listener(), None);
-    let scan_input = waits.input(scan.listener(), None);
+    let odom_input = waits.subscriber(&odom, deadline, args.wake);
+    let scan_input = waits.subscriber(&scan, deadline, args.wake);
     let exit = waits.run(|event| {
+        if let LoopEvent::DeadlineMissed(i) = event {
+            let _ = writeln!(out, "deadline-missed {i}");
+        }
         let result = match event {
             LoopEvent::Ready(i) if i == odom_input => odom.drain(|m| {
                 let k = m.header().seq;
@@ -80,8 +93,14 @@ fn main() -> anyhow::Result<()> {
                     r[r.len() - 1]
                 );
             }),
-            _ => Ok(Default::default()),
+            _ => Ok(mfnav_plumbing::Drained {
+                delivered: 1,
+                ..Default::default()
+            }),
         };
+        if result.as_ref().is_ok_and(|d| d.delivered + d.dropped == 0) {
+            empty += 1;
+        }
         let _ = out.flush();
         match result {
             Ok(_) => Control::Continue,
@@ -94,7 +113,7 @@ fn main() -> anyhow::Result<()> {
     let exit = exit.context("wait loop failed")?;
     writeln!(
         out,
-        "summary odoms={odoms} scans={scans} dropped={} errors={} exit={exit:?}",
+        "summary odoms={odoms} scans={scans} empty={empty} dropped={} errors={} exit={exit:?}",
         odom.dropped() + scan.dropped(),
         errors.len()
     )?;
