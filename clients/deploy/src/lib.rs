@@ -570,6 +570,42 @@ subscribes = ["pose", "waypoints"]
     }
 
     #[test]
+    fn wake_choices_become_flags_and_bad_ones_are_reported() {
+        let text = sample().replace(
+            "subscribes = [\"scan\", \"odom\"]",
+            "subscribes = [\"scan\", \"odom\"]\nwake = { scan = \"predictive\" }",
+        );
+        let d = parse(&text, Path::new("t.toml")).unwrap();
+        assert!(validate(&d, Path::new("."), Path::new("/nonexistent")).is_empty());
+        let est = d.processes.iter().find(|p| p.name == "estimator").unwrap();
+        let cmd = command_line(&d, est, Path::new("."), Path::new("/nonexistent"));
+        let at = cmd
+            .iter()
+            .position(|a| a == "--wake")
+            .expect("--wake passed");
+        assert_eq!(cmd[at + 1], "scan=predictive");
+
+        let text = sample().replace(
+            "subscribes = [\"scan\", \"odom\"]",
+            "subscribes = [\"scan\", \"odom\"]\nwake = { scan = \"spin\", pose = \"busy\" }",
+        );
+        let d = parse(&text, Path::new("t.toml")).unwrap();
+        let problems = validate(&d, Path::new("."), Path::new("/nonexistent"));
+        assert!(
+            problems
+                .iter()
+                .any(|p| p.contains("wake.scan") && p.contains("\"spin\"")),
+            "{problems:?}"
+        );
+        assert!(
+            problems
+                .iter()
+                .any(|p| p.contains("wake.pose") && p.contains("not one of the topics")),
+            "{problems:?}"
+        );
+    }
+
+    #[test]
     fn a_subscription_without_publisher_is_reported_unless_external() {
         let text = sample().replace(r#"publishes = ["scan", "odom"]"#, r#"publishes = ["odom"]"#);
         let d = parse(&text, Path::new("t.toml")).unwrap();
