@@ -138,6 +138,10 @@ pub struct BenchArgs {
     /// Pipeline warm-up per particle count, seconds [default: 2; quick: 1].
     #[arg(long = "pipeline-warmup-s", alias = "pipeline-warmup-seconds")]
     pub pipeline_warmup_seconds: Option<f64>,
+    /// Measure under load: a `nice -n 19` busy loop on every CPU for the
+    /// whole run (the stack and the endpoints keep their normal priority).
+    #[arg(long)]
+    pub hog: bool,
     /// Write the results as JSON.
     #[arg(long)]
     pub json: Option<PathBuf>,
@@ -146,6 +150,11 @@ pub struct BenchArgs {
     /// `<!-- mfnav-bench:end -->`, only the text between them is replaced.
     #[arg(long)]
     pub markdown: Option<PathBuf>,
+    /// With `--markdown`: replace the text between
+    /// `<!-- mfnav-bench:NAME:begin -->` and `<!-- mfnav-bench:NAME:end -->`
+    /// instead (one README can hold several generated sections).
+    #[arg(long, requires = "markdown")]
+    pub section: Option<String>,
     /// Do not measure: render the table, `--markdown` and `--json` from a
     /// report an earlier run wrote with `--json` (`--plot` needs a measuring
     /// run: the JSON holds no distributions).
@@ -184,8 +193,10 @@ impl Default for BenchArgs {
             pipeline_sched: Sched::Other,
             pipeline_seconds: None,
             pipeline_warmup_seconds: None,
+            hog: false,
             json: None,
             markdown: None,
+            section: None,
             from_json: None,
             plot: None,
             bin_dir: None,

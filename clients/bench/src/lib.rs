@@ -77,14 +77,26 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
     }
     if let Some(p) = &args.markdown {
         let out = mfnav_output::Output::new(p);
-        let section = report::markdown(&report);
+        let mut section = report::markdown(&report);
+        if let Some(name) = &args.section {
+            section = section.replacen(
+                "### Measured latency",
+                &format!("#### Measured latency: {name}"),
+                1,
+            );
+        }
         let existing = (!out.is_stdout())
             .then(|| std::fs::read_to_string(p).ok())
             .flatten();
-        let text = match existing
-            .as_deref()
-            .and_then(|e| report::splice(e, &section))
-        {
+        let text = match existing.as_deref().and_then(|e| match &args.section {
+            Some(name) => report::splice_between(
+                e,
+                &format!("<!-- mfnav-bench:{name}:begin -->"),
+                &format!("<!-- mfnav-bench:{name}:end -->"),
+                &section,
+            ),
+            None => report::splice(e, &section),
+        }) {
             Some(spliced) => spliced,
             None => section,
         };

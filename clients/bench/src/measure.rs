@@ -72,6 +72,12 @@ pub fn measure(args: &BenchArgs) -> anyhow::Result<Report> {
         + particle_runs.len() as u64 * (pipeline_scans + pipeline_warmup);
     let bar = progress_bar(total_steps);
 
+    // Killed with the benchmark (dropped children are stopped).
+    let _hogs = if args.hog {
+        start_hogs(&endpoint, &cpus)?
+    } else {
+        Vec::new()
+    };
     let mut base = 0u64;
     let ctx = RunContext {
         bar: &bar,
@@ -159,6 +165,7 @@ pub fn measure(args: &BenchArgs) -> anyhow::Result<Report> {
             pipeline_sched: args.pipeline_sched,
             scan_hz,
             periodic_seconds,
+            hog: args.hog,
             pipeline_seconds,
             pipeline_warmup_seconds,
         },
@@ -209,6 +216,24 @@ struct RunContext<'a> {
     dir: &'a Path,
     base_ns: &'a str,
     cpus: &'a [usize],
+}
+
+/// One `nice -n 19` busy loop per CPU.
+fn start_hogs(
+    endpoint: &Path,
+    cpus: &[usize],
+) -> anyhow::Result<Vec<mfnav_plumbing::ChildProcess>> {
+    let mut hogs = Vec::new();
+    for &cpu in cpus {
+        let mut cmd = Command::new("nice");
+        cmd.args(["-n", "19"])
+            .arg(endpoint)
+            .args(["hog", "--cpu", &cpu.to_string()]);
+        let mut hog = spawn("hog", cmd).context("starting a CPU hog (nice from coreutils)")?;
+        expect_line(&mut hog, "hog", "ready", Duration::from_secs(10))?;
+        hogs.push(hog);
+    }
+    Ok(hogs)
 }
 
 /// The periodic runs' sizes.

@@ -26,6 +26,9 @@ pub struct Settings {
     /// Recorded seconds of each periodic run.
     #[serde(default)]
     pub periodic_seconds: f64,
+    /// A `nice -n 19` busy loop ran on every CPU (`--hog`).
+    #[serde(default)]
+    pub hog: bool,
     /// Recorded pipeline seconds per particle count.
     pub pipeline_seconds: f64,
     /// Pipeline warm-up seconds.

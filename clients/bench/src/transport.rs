@@ -357,6 +357,12 @@ trait Link {
     fn housekeeping(&mut self) -> anyhow::Result<()> {
         Ok(())
     }
+    /// Like [`Link::send`], after writing the whole payload as a sensor
+    /// driver or the simulator would (periodic runs): the sender's core is
+    /// then as warm at the send as a stack process's is after its work.
+    fn send_fresh(&mut self) -> anyhow::Result<()> {
+        self.send()
+    }
 }
 
 fn drive(mut link: impl Link, args: &EndpointArgs, total: u64) -> anyhow::Result<Recorded> {
@@ -535,6 +541,14 @@ impl<P: Payload> Link for PlumbingBusy<P> {
     }
     fn send(&mut self) -> anyhow::Result<()> {
         self.publisher.publish_overwrite(|m| {
+            m.fill_meta();
+            m.header_mut().stamp_ns = now_ns();
+        })?;
+        Ok(())
+    }
+    fn send_fresh(&mut self) -> anyhow::Result<()> {
+        self.publisher.publish_overwrite(|m| {
+            m.fill_data();
             m.fill_meta();
             m.header_mut().stamp_ns = now_ns();
         })?;
@@ -781,6 +795,10 @@ impl<P: Payload> Link for Uds<P> {
         stream.set_read_timeout(Some(PEER_TIMEOUT))?;
         self.stream = Some(stream);
         Ok(())
+    }
+    fn send_fresh(&mut self) -> anyhow::Result<()> {
+        self.proto.fill_data();
+        self.send()
     }
     fn send(&mut self) -> anyhow::Result<()> {
         self.proto.header_mut().stamp_ns = now_ns();

@@ -159,6 +159,8 @@ struct Driver<'a> {
     outputs: Outputs,
     inputs: &'a Inputs,
     started: Option<Instant>,
+    /// Period of the realtime clock's ticks.
+    tick: Duration,
     /// Lockstep: the published tick awaiting its answer, and the wait.
     pending: Option<Tick>,
     wait: AnswerWait,
@@ -215,6 +217,7 @@ fn run(args: Args) -> anyhow::Result<std::process::ExitCode> {
         outputs,
         inputs: &inputs,
         started: None,
+        tick: clock_tick(config.sim.odom_hz, config.sim.lidar.scan_hz),
         pending: None,
         estimator_answered: false,
         cmd: Twist::ZERO,
@@ -229,7 +232,7 @@ fn run(args: Args) -> anyhow::Result<std::process::ExitCode> {
     // realtime: the simulation clock, ticking at the grid of all sensor times.
     waits.timer(match driver.args.mode {
         Mode::Lockstep => Duration::from_millis(20),
-        Mode::Realtime => clock_tick(config.sim.odom_hz, config.sim.lidar.scan_hz),
+        Mode::Realtime => driver.tick,
     });
     let mut end = RunExit::Finished;
     let exit = waits.try_run(|event| -> anyhow::Result<Control> {
@@ -292,7 +295,18 @@ impl Driver<'_> {
         if !ready {
             return Ok(());
         }
-        self.started = Some(Instant::now());
+        // The world clock starts half a tick before this tick: every sensor
+        // time then falls mid-way between two ticks and is published at the
+        // tick after it, whatever the tick's wake-up latency (up to half a
+        // tick). Started at the tick itself, a sensor time fell right at a
+        // tick, and the wake-up jitter published it on that tick or on the
+        // next, 5 ms later, at random: scan intervals of 20, 25 and 30 ms.
+        let half_tick = match self.args.mode {
+            Mode::Realtime => self.tick / 2,
+            Mode::Lockstep => Duration::ZERO,
+        };
+        let now = Instant::now();
+        self.started = Some(now.checked_sub(half_tick).unwrap_or(now));
         tracing::info!(mode = ?self.args.mode, "subscribers present: starting the world clock");
         if self.args.mode == Mode::Lockstep {
             // The first tick cannot end the run: the robot has not moved.

@@ -266,16 +266,49 @@ impl<'a> WaitLoop<'a> {
     }
 }
 
+/// Slack over the timer's lead within which a window about to open is
+/// waited for by polling.
+const MIN_LEAD_SLACK_NS: u64 = 50_000;
+
+/// How long a poll window waits for the notification that follows a sample
+/// it found (the sender's `notify` is a syscall after the send).
+const NOTIFICATION_GRACE_NS: u64 = 200_000;
+
+/// Polls `listener`'s descriptor (without consuming) until it is readable
+/// or `max_ns` passed.
+#[allow(unsafe_code)]
+fn await_readable(listener: &Listener<ipc::Service>, max_ns: u64) {
+    use iceoryx2_bb_posix::file_descriptor::FileDescriptorBased;
+    // SAFETY: the descriptor belongs to the listener, which outlives this call.
+    let fd = unsafe { listener.file_descriptor().native_handle() };
+    let until = monotonic_ns() + max_ns;
+    loop {
+        let mut pfd = libc::pollfd {
+            fd,
+            events: libc::POLLIN,
+            revents: 0,
+        };
+        // SAFETY: one valid pollfd, a zero timeout: the call never blocks.
+        let n = unsafe { libc::poll(&mut pfd, 1, 0) };
+        if n != 0 || monotonic_ns() >= until {
+            return;
+        }
+        std::hint::spin_loop();
+    }
+}
+
 /// The polling side of the loop: the learners of the inputs and the
 /// windows they ask for.
 struct Poller<'l, 'a> {
     inputs: &'l [Input<'a>],
     learners: Vec<Learner>,
     /// The window timer's lead over the earliest window: how late the timer
-    /// wakes the process, learned (mean lateness + 2 mean deviations).
+    /// wakes the process, learned (mean lateness).
     lead: Lead,
     /// Monotonic time the window timer was armed for.
     armed_for: Option<u64>,
+    /// Wake-ups for a notification whose sample polling had found already.
+    stale_wakes: u64,
 }
 
 /// Running mean and mean absolute deviation of the window timer's lateness.
@@ -286,7 +319,9 @@ struct Lead {
 
 impl Lead {
     fn ns(&self) -> u64 {
-        (self.mean_ns + 2.0 * self.dev_ns) as u64
+        // The mean only: a wake-up later than that eats into the window's
+        // early margin, which is there for the sender's jitter anyway.
+        self.mean_ns as u64
     }
     fn observe(&mut self, late_ns: f64) {
         // A wake-up late by more than a millisecond is a preemption, not the
@@ -317,6 +352,7 @@ impl<'l, 'a> Poller<'l, 'a> {
                 dev_ns: 10_000.0,
             },
             armed_for: None,
+            stale_wakes: 0,
         }
     }
 
@@ -362,6 +398,7 @@ impl<'l, 'a> Poller<'l, 'a> {
         let input = &self.inputs[i];
         // A sample found by polling leaves its notification behind.
         if !input.has_samples() {
+            self.stale_wakes += 1;
             return Control::Continue;
         }
         let now = monotonic_ns();
@@ -414,6 +451,7 @@ impl<'l, 'a> Poller<'l, 'a> {
     /// there or it closes.
     fn poll_windows(&mut self, on_event: &mut impl FnMut(LoopEvent) -> Control) -> Control {
         let start = monotonic_ns();
+        let lead_ns = self.lead.ns() + MIN_LEAD_SLACK_NS;
         if let Some(armed) = self.armed_for.take() {
             self.lead.observe(start as f64 - armed as f64);
         }
@@ -428,16 +466,27 @@ impl<'l, 'a> Poller<'l, 'a> {
                     continue;
                 };
                 if now < open {
+                    // Woken ahead of the window (the lead is a guess):
+                    // wait for it here rather than in another timer round,
+                    // if it is the one the timer was armed for.
+                    if open - now <= lead_ns {
+                        open_windows += 1;
+                    }
                     continue;
                 }
                 if self.inputs[i].has_samples() {
                     p.arrived(now, Found::Polling);
-                    p.polled(now.saturating_sub(start.max(open)));
+                    p.polled(now.saturating_sub(start));
                     if on_event(LoopEvent::Ready(i)) == Control::Stop {
                         return Control::Stop;
                     }
+                    // The sender notifies right after the sample: wait for
+                    // that notification here, a few microseconds, so that
+                    // the next wait consumes it at once instead of falling
+                    // asleep and waking again for it.
+                    await_readable(self.inputs[i].listener, NOTIFICATION_GRACE_NS);
                 } else if now > close {
-                    p.polled(close.saturating_sub(start.max(open)));
+                    p.polled(now.saturating_sub(start));
                     p.window_missed(now);
                 } else {
                     open_windows += 1;
@@ -482,6 +531,11 @@ impl<'l, 'a> Poller<'l, 'a> {
                         busy = s.busy,
                         learning = s.learning,
                         polled_ms = s.polled_ns as f64 / 1e6,
+                        stale_wakes = self.stale_wakes,
+                        early_us = p.margins_ns().0 / 1e3,
+                        late_us = p.margins_ns().1 / 1e3,
+                        timer_late_mean_us = self.lead.mean_ns / 1e3,
+                        timer_late_dev_us = self.lead.dev_ns / 1e3,
                         "predictive wake-up"
                     );
                 }

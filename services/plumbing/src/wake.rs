@@ -136,9 +136,16 @@ pub struct WakeStats {
 /// Shortest window margin either side of the predicted arrival. Below this
 /// the poll loop's own granularity and the clock read dominate.
 const MIN_MARGIN_NS: f64 = 15_000.0;
+/// The longest window as a share of the period: the polling budget. A
+/// stream that jitters more than this is caught less often (the rest come
+/// by event, as without prediction), never at more CPU.
+const WINDOW_SHARE: f64 = 0.01;
 /// Longest window margin either side: a stream that jitters more than this
 /// is not worth polling for.
 const MAX_MARGIN_NS: f64 = 1_000_000.0;
+/// Arrivals in a row off the predicted grid before the phase is taken
+/// from an event time again.
+const REPHASE_AFTER: u32 = 3;
 /// Intervals kept for the period estimate.
 const INTERVALS_KEPT: usize = 15;
 /// Intervals needed before the first prediction.
@@ -153,12 +160,11 @@ const PERIOD_RANGE_NS: std::ops::RangeInclusive<f64> = 500_000.0..=1_000_000_000
 /// The period is the median of the last intervals (each divided by the number
 /// of periods it spans, so a dropped sample does not halve the rate); the
 /// phase comes from the last arrival. The window's margins start at
-/// [`MIN_MARGIN_NS`] plus three times the mean absolute residual of the
+/// [`MIN_MARGIN_NS`] plus twice the mean absolute residual of the
 /// arrivals found by polling, double (up to 1 ms) when a sample comes
-/// outside them and shrink back by 1/16 per caught sample. A window never covers more than an
-/// eighth of the period, so polling costs at most 12.5 % of a core even on a
-/// stream that is not periodic at all (and 1 % or less at 40 Hz with tens of
-/// microseconds of jitter).
+/// outside them and shrink back by 1/16 per caught sample. A window never
+/// covers more than 1 % of the period ([`WINDOW_SHARE`]), so polling costs at
+/// most 1 % of a core per input, on a stream that is not periodic at all too.
 #[derive(Debug, Clone)]
 pub struct ArrivalPredictor {
     intervals: VecDeque<f64>,
@@ -171,6 +177,10 @@ pub struct ArrivalPredictor {
     jitter_ns: f64,
     /// The last window closed empty.
     window_missed: bool,
+    /// The last arrival found by polling.
+    last_polled_ns: Option<u64>,
+    /// Arrivals in a row found by event since the last polled one.
+    off_grid: u32,
     stats: WakeStats,
 }
 
@@ -192,6 +202,8 @@ impl ArrivalPredictor {
             late_ns: 4.0 * MIN_MARGIN_NS,
             jitter_ns: 0.0,
             window_missed: false,
+            last_polled_ns: None,
+            off_grid: 0,
             stats: WakeStats::default(),
         }
     }
@@ -199,6 +211,11 @@ impl ArrivalPredictor {
     /// The learned period, once there is one.
     pub fn period_ns(&self) -> Option<f64> {
         self.period_ns
+    }
+
+    /// The window's margins before and after the predicted arrival, ns.
+    pub fn margins_ns(&self) -> (f64, f64) {
+        (self.early_ns, self.late_ns)
     }
 
     /// Where the samples were found so far.
@@ -210,8 +227,8 @@ impl ArrivalPredictor {
     /// while the period is unknown.
     pub fn window(&self) -> Option<(u64, u64)> {
         let (next, period) = (self.next_ns?, self.period_ns?);
-        let cap = period / 8.0;
-        let early = self.early_ns.min(cap * 0.5);
+        let cap = period * WINDOW_SHARE;
+        let early = self.early_ns.min(cap * 0.6);
         let late = self.late_ns.min(cap - early);
         Some((
             next.saturating_sub(early as u64),
@@ -241,14 +258,33 @@ impl ArrivalPredictor {
                 let next = self.next_ns.unwrap_or(t_ns);
                 let residual = (t_ns as f64 - next as f64).abs();
                 self.jitter_ns += (residual - self.jitter_ns) / 16.0;
-                let target = MIN_MARGIN_NS + 3.0 * self.jitter_ns;
+                let target = MIN_MARGIN_NS + 2.0 * self.jitter_ns;
                 self.early_ns += (target - self.early_ns) / 16.0;
                 self.late_ns += (target - self.late_ns) / 16.0;
             }
         }
         self.learn_interval(t_ns, how);
         self.last_ns = Some(t_ns);
-        self.next_ns = self.period_ns.map(|p| t_ns + p as u64);
+        if how == Found::Polling {
+            self.last_polled_ns = Some(t_ns);
+            self.off_grid = 0;
+        } else {
+            self.off_grid += 1;
+        }
+        self.next_ns = match (self.period_ns, self.next_ns) {
+            // An event time is late by the wake-up: keep the grid of the
+            // last precise arrival, unless samples keep coming off it (the
+            // sender's phase moved).
+            (Some(p), Some(next)) if how == Found::Event && self.off_grid < REPHASE_AFTER => {
+                let mut next = next;
+                while (next as f64) < t_ns as f64 + p / 2.0 {
+                    next += p as u64;
+                }
+                Some(next)
+            }
+            (Some(p), _) => Some(t_ns + p as u64),
+            (None, _) => None,
+        };
     }
 
     /// A window closed with no sample: look again one period later if none
@@ -270,7 +306,15 @@ impl ArrivalPredictor {
     }
 
     fn learn_interval(&mut self, t_ns: u64, how: Found) {
-        let Some(last) = self.last_ns else { return };
+        // Once the period is known, only intervals between two polled
+        // arrivals (both precise) refine it: an event time is late by a
+        // wake-up, which would shorten the next interval as much.
+        let last = match (self.period_ns, how) {
+            (None, _) => self.last_ns,
+            (Some(_), Found::Polling) => self.last_polled_ns,
+            (Some(_), Found::Event) => None,
+        };
+        let Some(last) = last else { return };
         let mut interval = t_ns.saturating_sub(last) as f64;
         if let Some(p) = self.period_ns {
             // A dropped sample spans two periods; a wake-up late by the
@@ -280,11 +324,6 @@ impl ArrivalPredictor {
                 return;
             }
             interval /= periods;
-            // Late event times bias the interval; keep them out once the
-            // period is known.
-            if how == Found::Event {
-                return;
-            }
         }
         if self.intervals.len() == INTERVALS_KEPT {
             self.intervals.pop_front();
@@ -422,7 +461,7 @@ mod tests {
     }
 
     #[test]
-    fn irregular_input_costs_at_most_an_eighth_of_the_period() {
+    fn irregular_input_costs_at_most_one_percent_of_the_period() {
         // Gaps between 10 and 40 ms at random: the median is a period, the
         // window is capped, most samples come by event.
         let mut t = 0u64;
@@ -431,7 +470,7 @@ mod tests {
             t += 10_000_000 + (i.wrapping_mul(2_654_435_761) % 30_000_000);
             p.arrived(t, Found::Event);
             if let (Some((open, close)), Some(period)) = (p.window(), p.period_ns()) {
-                assert!((close - open) as f64 <= period / 8.0 + 1.0);
+                assert!((close - open) as f64 <= period * WINDOW_SHARE + 1.0);
             }
         }
     }

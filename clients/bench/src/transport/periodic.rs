@@ -4,6 +4,10 @@
 //! ping-pong, the receiver's core falls idle between samples, as a stack's
 //! cores do between scans: this is where the wake-up strategies differ.
 //!
+//! Each period the sender writes the whole payload, as the simulator
+//! writes its scan, then stamps and sends it: the one-way figure starts at
+//! the stamp, so it holds the send and the hand-over, not the writing.
+//!
 //! The receiver also measures its own CPU time (`getrusage`) over the
 //! recorded samples: a wake-up strategy that polls pays for it there.
 
@@ -35,7 +39,7 @@ fn send(mut link: impl Link, period: Duration, total: u64) -> anyhow::Result<Rec
     waits.timer(period);
     waits.try_run(|event| -> anyhow::Result<Control> {
         if let LoopEvent::Timer(_) = event {
-            link.send()?;
+            link.send_fresh()?;
             progress.tick(Role::Ping, sent);
             sent += 1;
             if sent == total {
