@@ -1,7 +1,7 @@
 //! `mfnav bench --quick` end to end: every endpoint a real process, the real
 //! stack processes for the pipeline; the JSON must be complete and sane.
 
-use mfnav_bench::{BenchArgs, planned_runs};
+use mfnav_bench::{BenchArgs, planned_periodic_runs, planned_runs};
 use serde_json::Value;
 use std::path::PathBuf;
 
@@ -46,6 +46,27 @@ fn assert_sane_stats(v: &Value, what: &str) {
     assert!(p[4] < 60_000_000_000, "{what}: absurd max {}", p[4]);
 }
 
+/// The JSON row of one run's figure, and its name for messages.
+fn entry<'a>(
+    transports: &'a [Value],
+    t: mfnav_bench::transport::Transport,
+    p: mfnav_bench::payload::PayloadKind,
+    pin: mfnav_bench::Pinning,
+    method: &str,
+) -> (String, &'a Value) {
+    let what = format!("{t} {p} {} {method}", pin.as_str());
+    let found = transports
+        .iter()
+        .find(|e| {
+            e["name"] == t.as_str()
+                && e["payload"] == p.as_str()
+                && e["pinning"] == pin.as_str()
+                && e["method"] == method
+        })
+        .unwrap_or_else(|| panic!("{what} missing from the JSON"));
+    (what, found)
+}
+
 #[test]
 fn quick_mode_writes_complete_and_sane_json() {
     let dir = bin_dir();
@@ -62,6 +83,7 @@ fn quick_mode_writes_complete_and_sane_json() {
         ..BenchArgs::default()
     };
     let planned = planned_runs(&args);
+    let planned_periodic = planned_periodic_runs(&args);
     mfnav_bench::run(args.clone()).expect("the quick benchmark runs");
 
     let json: Value =
@@ -75,16 +97,7 @@ fn quick_mode_writes_complete_and_sane_json() {
         }
         for method in ["half_rtt", "oneway"] {
             expected += 1;
-            let what = format!("{t} {p} {} {method}", pin.as_str());
-            let entry = transports
-                .iter()
-                .find(|e| {
-                    e["name"] == t.as_str()
-                        && e["payload"] == p.as_str()
-                        && e["pinning"] == pin.as_str()
-                        && e["method"] == method
-                })
-                .unwrap_or_else(|| panic!("{what} missing from the JSON"));
+            let (what, entry) = entry(transports, *t, *p, *pin, method);
             assert_eq!(entry["wakeup"], t.wakeup(), "{what}");
             assert!(
                 u(entry, "payload_bytes") >= 8 * 1081,
@@ -104,6 +117,37 @@ fn quick_mode_writes_complete_and_sane_json() {
             );
         }
     }
+    for (t, p, pin) in &planned_periodic {
+        if *pin == mfnav_bench::Pinning::Separate && !two_cores {
+            continue;
+        }
+        expected += 1;
+        let (what, entry) = entry(transports, *t, *p, *pin, "periodic");
+        assert_eq!(entry["wakeup"], t.wakeup(), "{what}");
+        assert_sane_stats(entry, &what);
+        // Two seconds at 40 Hz, after one second of warm-up.
+        assert_eq!(u(entry, "samples"), 80, "{what}");
+    }
+    // The receiver's CPU share on every row: a fraction of a core, a whole
+    // one for the busy receivers (and a little more, with the kernel's share).
+    for e in transports {
+        let cpu = e["cpu_percent"].as_f64().unwrap_or_else(|| {
+            panic!(
+                "{} {} {}: no cpu_percent",
+                e["name"], e["payload"], e["method"]
+            )
+        });
+        assert!((0.0..=150.0).contains(&cpu), "{}: cpu {cpu}", e["name"]);
+        if e["name"] == "plumbing-busy" && e["method"] == "periodic" && e["pinning"] == "separate" {
+            assert!(cpu > 50.0, "a busy receiver burns its core: {cpu}");
+        }
+    }
+    assert!(
+        planned_periodic
+            .iter()
+            .any(|(t, _, _)| t.as_str() == "plumbing-predictive"),
+        "the quick run has the predictive row"
+    );
     assert_eq!(transports.len(), expected, "no unexpected entries");
     // Every transport of the issue is present (UDP only where it fits).
     for name in [
@@ -128,9 +172,25 @@ fn quick_mode_writes_complete_and_sane_json() {
 
     {
         let runs = json["pipeline"]["runs"].as_array().expect("pipeline runs");
-        let counts: Vec<u64> = runs.iter().map(|r| u(r, "particles")).collect();
-        assert_eq!(counts, vec![500, 2000, 5000]);
+        let counts: Vec<(u64, &str)> = runs
+            .iter()
+            .map(|r| (u(r, "particles"), r["wake"].as_str().unwrap()))
+            .collect();
+        assert_eq!(
+            counts,
+            [500, 2000, 5000]
+                .into_iter()
+                .flat_map(|n| [(n, "event"), (n, "predictive")])
+                .collect::<Vec<_>>()
+        );
         for r in runs {
+            let cpu = r["cpu_percent"].as_object().expect("cpu per process");
+            for name in ["mfnav-sim-driver", "mfnav-estimator", "mfnav-navigator"] {
+                let c = cpu[name]
+                    .as_f64()
+                    .unwrap_or_else(|| panic!("no cpu for {name}"));
+                assert!((0.0..=150.0).contains(&c), "{name}: cpu {c}");
+            }
             for stage in [
                 "scan_to_pose",
                 "pose_to_cmd",
