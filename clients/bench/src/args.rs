@@ -122,8 +122,8 @@ pub struct BenchArgs {
     #[arg(long, value_delimiter = ',', default_values_t = [500, 2000, 5000])]
     pub particles: Vec<usize>,
     /// Wake-up strategies of the pipeline runs (each particle count runs
-    /// once per strategy; the estimator and the navigator wake this way for
-    /// scan, odometry and pose).
+    /// once per strategy; the estimator wakes this way for scans, the
+    /// navigator for poses: the inputs that start their cycles).
     #[arg(long, value_delimiter = ',', default_values_t = [Wake::Event, Wake::Predictive])]
     pub pipeline_wake: Vec<Wake>,
     /// Estimator mode of the pipeline runs.

@@ -561,12 +561,14 @@ impl PipelineRunner<'_> {
             .arg("--waypoints")
             .arg(&waypoints)
             .args(["--start", start])
-            .args(["--wake", &format!("scan={0},odom={0}", self.wake)]);
+            // The inputs that start each process's cycle: the estimator's
+            // scan, the navigator's pose (odometry and scans are kept).
+            .args(["--wake", &format!("scan={}", self.wake)]);
         let mut nav = self.bin("mfnav-navigator")?;
         nav.args(["--namespace", &ns])
             .arg("--config")
             .arg(&config)
-            .args(["--wake", &format!("pose={0},scan={0}", self.wake)]);
+            .args(["--wake", &format!("pose={}", self.wake)]);
         let mut drv = self.bin("mfnav-sim-driver")?;
         drv.args(["--namespace", &ns])
             .arg("--config")

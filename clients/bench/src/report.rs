@@ -415,7 +415,8 @@ fn pipeline_markdown(r: &Report, s: &mut String) {
     let _ = writeln!(
         s,
         "Pipeline: sim driver (realtime, {} Hz), estimator ({:?}), navigator, scheduler {:?}; `wake` is \
-         how the estimator and the navigator wake for scan, odometry and pose; microseconds as seen by \
+         how the estimator wakes for scans and the navigator for poses (the inputs that start their \
+         cycles); microseconds as seen by \
          an observer process (event wake-up; each figure includes the observer's wake-up); {} s recorded \
          after {} s warm-up per particle count and strategy; `cpu %` is each process's CPU time over \
          the recorded time (100 = one core).\n",

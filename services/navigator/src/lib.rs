@@ -147,15 +147,11 @@ fn run(args: Args) -> anyhow::Result<()> {
         .try_run(|event| -> anyhow::Result<Control> {
             match event {
                 LoopEvent::Ready(i) if i == scan_in => {
-                    if let Some(s) = scans.take_latest()? {
-                        last_scan = Some(s);
-                    }
+                    scans.replace_with_latest(&mut last_scan)?;
                 }
                 LoopEvent::Ready(i) if i == pose_in => {
                     waypoints.drain(|m| course = Some(course_of(m)))?;
-                    if let Some(s) = scans.take_latest()? {
-                        last_scan = Some(s);
-                    }
+                    scans.replace_with_latest(&mut last_scan)?;
                     let mut pending = Vec::new();
                     poses.drain(|m| pending.push(*m))?;
                     let obstacles = last_scan

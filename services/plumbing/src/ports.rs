@@ -565,6 +565,24 @@ impl<M: Message> Subscriber<M> {
         Ok(last)
     }
 
+    /// Replaces `held` with the newest pending valid sample, if any (true
+    /// then). Unlike `*held = take_latest()?`, at most one sample beside
+    /// `held` is borrowed at a time: iceoryx2 lets a subscriber hold two, and
+    /// a process that keeps its last sample while two more are queued would
+    /// otherwise fail with `ExceedsMaxBorrows`.
+    pub fn replace_with_latest(
+        &self,
+        held: &mut Option<Received<M>>,
+    ) -> Result<bool, PlumbingError> {
+        let mut replaced = false;
+        while let Some(s) = self.next()? {
+            // The sample held until now goes back to the publisher here.
+            *held = Some(s);
+            replaced = true;
+        }
+        Ok(replaced)
+    }
+
     /// Drains all pending samples and returns a copy of the newest valid one.
     pub fn latest(&self) -> Result<Option<M>, PlumbingError>
     where

@@ -12,7 +12,7 @@ use iceoryx2_bb_posix::file_descriptor::{FileDescriptor, FileDescriptorBased};
 use iceoryx2_bb_posix::file_descriptor_set::SynchronousMultiplexing;
 use std::time::Duration;
 
-/// `CLOCK_MONOTONIC` in nanoseconds: the clock of [`TimerFd`] deadlines,
+/// `CLOCK_MONOTONIC` in nanoseconds: the clock of the loop's timerfd deadlines,
 /// of `std::time::Instant` on Linux, and of the bench's stamps.
 #[allow(unsafe_code)]
 pub fn monotonic_ns() -> u64 {

@@ -135,11 +135,11 @@ pub struct WakeStats {
 
 /// Shortest window margin either side of the predicted arrival. Below this
 /// the poll loop's own granularity and the clock read dominate.
-const MIN_MARGIN_NS: f64 = 15_000.0;
+pub const MIN_MARGIN_NS: f64 = 15_000.0;
 /// The longest window as a share of the period: the polling budget. A
 /// stream that jitters more than this is caught less often (the rest come
 /// by event, as without prediction), never at more CPU.
-const WINDOW_SHARE: f64 = 0.01;
+pub const WINDOW_SHARE: f64 = 0.01;
 /// Longest window margin either side: a stream that jitters more than this
 /// is not worth polling for.
 const MAX_MARGIN_NS: f64 = 1_000_000.0;

@@ -251,3 +251,24 @@ fn adaptive_wake_up_delivers_every_sample_once_in_order() {
 fn busy_wake_up_delivers_every_sample_once_in_order() {
     every_sample_once_with("busy");
 }
+
+#[test]
+fn a_held_sample_is_replaced_by_the_newest_without_exceeding_the_borrows() {
+    let ns = unique_namespace("replace");
+    let stack = Stack::open(&ns, "both").unwrap();
+    let publisher = stack.publisher::<Odometry>().unwrap();
+    let subscriber = stack.subscriber::<Odometry>().unwrap();
+    publisher.publish_with(|m| m.pose.x = 1.0).unwrap();
+    let mut held = subscriber.next().unwrap();
+    assert_eq!(held.as_ref().map(|s| s.pose.x), Some(1.0));
+    // Three queued while one is held: receiving them all before letting the
+    // held one go would borrow three samples (iceoryx2 allows two).
+    for x in [2.0, 3.0, 4.0] {
+        publisher.publish_with(|m| m.pose.x = x).unwrap();
+    }
+    assert!(subscriber.replace_with_latest(&mut held).unwrap());
+    assert_eq!(held.as_ref().map(|s| s.pose.x), Some(4.0));
+    // Nothing new: the held sample stays.
+    assert!(!subscriber.replace_with_latest(&mut held).unwrap());
+    assert_eq!(held.as_ref().map(|s| s.pose.x), Some(4.0));
+}
