@@ -307,7 +307,8 @@ struct Poller<'l, 'a> {
     lead: Lead,
     /// Monotonic time the window timer was armed for.
     armed_for: Option<u64>,
-    /// Wake-ups for a notification whose sample polling had found already.
+    /// Notifications whose sample polling had found already (each consumed
+    /// by a wait, with or without falling asleep first).
     stale_wakes: u64,
 }
 
@@ -481,7 +482,8 @@ impl<'l, 'a> Poller<'l, 'a> {
                         return Control::Stop;
                     }
                     // The sender notifies right after the sample: wait for
-                    // that notification here, a few microseconds, so that
+                    // that notification here (it usually comes within
+                    // microseconds; at most NOTIFICATION_GRACE_NS), so that
                     // the next wait consumes it at once instead of falling
                     // asleep and waking again for it.
                     await_readable(self.inputs[i].listener, NOTIFICATION_GRACE_NS);

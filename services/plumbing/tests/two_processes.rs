@@ -10,34 +10,42 @@ use std::time::Duration;
 const TALKER: &str = env!("CARGO_BIN_EXE_mfnav-loopback-talker");
 const LISTENER: &str = env!("CARGO_BIN_EXE_mfnav-loopback-listener");
 
-#[test]
-fn scans_and_odometry_cross_between_processes_in_order() {
-    let ns = unique_namespace("loopback");
-    let mut listener_cmd = Command::new(LISTENER);
-    listener_cmd.args(["--namespace", &ns]);
-    let mut listener = Child::spawn("listener", listener_cmd).unwrap();
+/// The listener in namespace `ns` with `extra` arguments, once it reports
+/// its ports.
+fn start_listener(ns: &str, extra: &[&str]) -> Child {
+    let mut cmd = Command::new(LISTENER);
+    cmd.args(["--namespace", ns]).args(extra);
+    let mut listener = Child::spawn("listener", cmd).unwrap();
     assert!(
         listener
             .wait_for_line(Duration::from_secs(20), |l| l == "ready")
             .is_some(),
         "listener did not subscribe"
     );
+    listener
+}
+
+/// The talker publishing `count` scans and odometry samples, one of each
+/// every `period_ms`.
+fn start_talker(ns: &str, count: u64, period_ms: u64) -> Child {
+    let mut cmd = Command::new(TALKER);
+    cmd.args(["--namespace", ns])
+        .args(["--count", &count.to_string()])
+        .args(["--period-ms", &period_ms.to_string()]);
+    Child::spawn("talker", cmd).unwrap()
+}
+
+#[test]
+fn scans_and_odometry_cross_between_processes_in_order() {
+    let ns = unique_namespace("loopback");
+    let mut listener = start_listener(&ns, &[]);
     // Stopped and resumed (SIGCONT interrupts its wait), it keeps running.
     listener.signal(libc::SIGSTOP);
     std::thread::sleep(Duration::from_millis(200));
     listener.signal(libc::SIGCONT);
 
     let count = 40;
-    let mut talker_cmd = Command::new(TALKER);
-    talker_cmd.args([
-        "--namespace",
-        &ns,
-        "--count",
-        &count.to_string(),
-        "--period-ms",
-        "2",
-    ]);
-    let mut talker = Child::spawn("talker", talker_cmd).unwrap();
+    let mut talker = start_talker(&ns, count, 2);
 
     let last_scan = format!("scan {} ", count - 1);
     assert!(
@@ -180,26 +188,9 @@ fn publish_overwrite_hands_out_earlier_content_and_publish_with_zeros() {
 /// starves a deadline (notifications still reset it).
 fn every_sample_once_with(wake: &str) {
     let ns = unique_namespace(&format!("wake-{wake}"));
-    let mut listener_cmd = Command::new(LISTENER);
-    listener_cmd.args(["--namespace", &ns, "--wake", wake, "--deadline-ms", "1000"]);
-    let mut listener = Child::spawn("listener", listener_cmd).unwrap();
-    assert!(
-        listener
-            .wait_for_line(Duration::from_secs(20), |l| l == "ready")
-            .is_some(),
-        "listener did not subscribe"
-    );
+    let mut listener = start_listener(&ns, &["--wake", wake, "--deadline-ms", "1000"]);
     let count = 80;
-    let mut talker_cmd = Command::new(TALKER);
-    talker_cmd.args([
-        "--namespace",
-        &ns,
-        "--count",
-        &count.to_string(),
-        "--period-ms",
-        "25",
-    ]);
-    let mut talker = Child::spawn("talker", talker_cmd).unwrap();
+    let mut talker = start_talker(&ns, count, 25);
     let last_scan = format!("scan {} ", count - 1);
     assert!(
         listener
