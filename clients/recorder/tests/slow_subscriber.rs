@@ -124,10 +124,14 @@ fn a_stopped_subscriber_does_not_slow_the_pipeline() {
     let sleep_until = |t: Instant| std::thread::sleep(t.saturating_duration_since(Instant::now()));
 
     sleep_until(at(5.0));
-    let before_stop: Vec<Option<u64>> = victims.iter_mut().map(|v| last_seq(v.lines())).collect();
     for v in &victims {
         v.signal(libc::SIGSTOP);
     }
+    // A line a victim wrote just before the stop may still be in the pipe or
+    // in the test's reader thread: let it arrive before taking the count
+    // (seen in CI: a line read after the count looked printed while stopped).
+    std::thread::sleep(Duration::from_millis(400));
+    let before_stop: Vec<Option<u64>> = victims.iter_mut().map(|v| last_seq(v.lines())).collect();
     sleep_until(at(11.0));
     let during_stop: Vec<Option<u64>> = victims.iter_mut().map(|v| last_seq(v.lines())).collect();
     for v in &victims {
