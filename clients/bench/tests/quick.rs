@@ -139,7 +139,23 @@ fn quick_mode_writes_complete_and_sane_json() {
         });
         assert!((0.0..=150.0).contains(&cpu), "{}: cpu {cpu}", e["name"]);
         if e["name"] == "plumbing-busy" && e["method"] == "periodic" && e["pinning"] == "separate" {
-            assert!(cpu > 50.0, "a busy receiver burns its core: {cpu}");
+            // Against the event receiver of the same run, not an absolute
+            // share: another task on the receiver's core halves a busy
+            // loop's share, but a receiver that sleeps stays near 1 %.
+            let event = transports
+                .iter()
+                .find(|o| {
+                    o["name"] == "plumbing-event"
+                        && o["method"] == "periodic"
+                        && o["pinning"] == "separate"
+                        && o["payload"] == e["payload"]
+                })
+                .and_then(|o| o["cpu_percent"].as_f64())
+                .expect("an event row beside the busy one");
+            assert!(
+                cpu > 5.0 * event.max(1.0),
+                "a busy receiver burns its core: {cpu} % against {event} % waiting on events"
+            );
         }
     }
     assert!(

@@ -38,6 +38,27 @@ def last_pose_seq(proc):
     return max(seqs) if seqs else None
 
 
+
+def settled_after_stop(victims, measure):
+    """What the stopped victims have output, once it is all in: each is in
+    the stopped state (`T` in /proc/PID/stat) and the measure has not changed
+    for half a second (lines written just before the stop may still be in a
+    pipe or a reader thread; under CI load that took more than 0.3 s)."""
+    deadline = time.monotonic() + 10
+    for v in victims:
+        while time.monotonic() < deadline:
+            with open(f"/proc/{v.p.pid}/stat") as f:
+                if f.read().rsplit(")", 1)[1].split()[0] == "T":
+                    break
+            time.sleep(0.01)
+    last, since = measure(), time.monotonic()
+    while time.monotonic() - since < 0.5 and time.monotonic() < deadline:
+        time.sleep(0.05)
+        now = measure()
+        if now != last:
+            last, since = now, time.monotonic()
+    return last
+
 def test_a_stopped_python_subscriber_does_not_slow_the_pipeline(procs, tmp_path):
     ns = unique_namespace("sigstop")
     estimator, navigator, sim = stack_args(ns, mode="realtime")
@@ -66,8 +87,7 @@ def test_a_stopped_python_subscriber_does_not_slow_the_pipeline(procs, tmp_path)
     sleep_until(STOP_AT)
     for v in victims:
         v.p.send_signal(signal.SIGSTOP)
-    time.sleep(0.3)  # lines already written reach the reader threads
-    at_stop = (len(poses_victim.lines), scan_log.stat().st_size)
+    at_stop = settled_after_stop(victims, lambda: (len(poses_victim.lines), scan_log.stat().st_size))
     sleep_until(RESUME_AT)
     at_resume = (len(poses_victim.lines), scan_log.stat().st_size)
     newest_at_resume = max(o["seq"] for o in observer.json_lines() if o["topic"] == "pose")

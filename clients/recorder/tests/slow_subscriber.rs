@@ -50,6 +50,36 @@ fn last_seq(lines: &[String]) -> Option<u64> {
         .find_map(|l| serde_json::from_str::<serde_json::Value>(l).ok()?["seq"].as_u64())
 }
 
+/// The last seq each stopped victim printed, once it is all in: every
+/// victim is in the stopped state (`T` in /proc/PID/stat) and the counts
+/// have not changed for half a second.
+fn settled_after_stop(victims: &mut [Child]) -> Vec<Option<u64>> {
+    let deadline = Instant::now() + Duration::from_secs(10);
+    for v in victims.iter() {
+        while Instant::now() < deadline {
+            let stat =
+                std::fs::read_to_string(format!("/proc/{}/stat", v.pid())).unwrap_or_default();
+            let state = stat
+                .rsplit_once(')')
+                .and_then(|(_, rest)| rest.split_whitespace().next());
+            if state == Some("T") {
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    }
+    let mut last: Vec<Option<u64>> = victims.iter_mut().map(|v| last_seq(v.lines())).collect();
+    let mut since = Instant::now();
+    while since.elapsed() < Duration::from_millis(500) && Instant::now() < deadline {
+        std::thread::sleep(Duration::from_millis(50));
+        let now: Vec<Option<u64>> = victims.iter_mut().map(|v| last_seq(v.lines())).collect();
+        if now != last {
+            (last, since) = (now, Instant::now());
+        }
+    }
+    last
+}
+
 #[test]
 fn a_stopped_subscriber_does_not_slow_the_pipeline() {
     let ns = unique_namespace("sigstop");
@@ -130,8 +160,7 @@ fn a_stopped_subscriber_does_not_slow_the_pipeline() {
     // A line a victim wrote just before the stop may still be in the pipe or
     // in the test's reader thread: let it arrive before taking the count
     // (seen in CI: a line read after the count looked printed while stopped).
-    std::thread::sleep(Duration::from_millis(400));
-    let before_stop: Vec<Option<u64>> = victims.iter_mut().map(|v| last_seq(v.lines())).collect();
+    let before_stop = settled_after_stop(&mut victims);
     sleep_until(at(11.0));
     let during_stop: Vec<Option<u64>> = victims.iter_mut().map(|v| last_seq(v.lines())).collect();
     for v in &victims {

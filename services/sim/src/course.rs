@@ -117,10 +117,10 @@ impl Default for CorridorFeatures {
 
 /// SplitMix64: a tiny deterministic generator (no dependency, stable across
 /// platforms and crate versions, which the saved worlds need).
-struct SplitMix(u64);
+pub(crate) struct SplitMix(pub(crate) u64);
 
 impl SplitMix {
-    fn next_u64(&mut self) -> u64 {
+    pub(crate) fn next_u64(&mut self) -> u64 {
         self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
         let mut z = self.0;
         z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
@@ -128,7 +128,7 @@ impl SplitMix {
         z ^ (z >> 31)
     }
     /// Uniform in `[lo, hi]`.
-    fn uniform(&mut self, [lo, hi]: [f64; 2]) -> f64 {
+    pub(crate) fn uniform(&mut self, [lo, hi]: [f64; 2]) -> f64 {
         let t = (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64;
         lo + (hi - lo) * t
     }
@@ -588,16 +588,32 @@ fn best_offset(vals: &[f64], res: f64) -> f64 {
 fn rasterize(rects: &[Rect], recesses: &[Rect], p: CourseParams) -> OccupancyGrid {
     let res = p.resolution;
     let corners: Vec<Point2> = rects.iter().flat_map(|r| r.corners()).collect();
-    let (ox, oy) = (
+    let offset = (
         best_offset(&corners.iter().map(|c| c.x).collect::<Vec<_>>(), res),
         best_offset(&corners.iter().map(|c| c.y).collect::<Vec<_>>(), res),
     );
     let all: Vec<Rect> = rects.iter().chain(recesses).copied().collect();
-    let rects = &all[..];
-    let corners: Vec<Point2> = rects.iter().flat_map(|r| r.corners()).collect();
-    let xs: Vec<f64> = corners.iter().map(|c| c.x).collect();
-    let ys: Vec<f64> = corners.iter().map(|c| c.y).collect();
-    let margin = p.wall_thickness + 2.0 * res;
+    let corners: Vec<Point2> = all.iter().flat_map(|r| r.corners()).collect();
+    rasterize_free(&corners, offset, res, p.wall_thickness, |q| {
+        all.iter().any(|rect| rect.contains(q))
+    })
+}
+
+/// A grid covering `extent` (points of the free space's outline) plus the
+/// walls: cells whose centre `is_free` are free, cells within
+/// `wall_thickness` (Chebyshev) of a free cell occupied, the rest unknown.
+/// Cell boundaries fall on `offset` (x, y) modulo the resolution.
+pub(crate) fn rasterize_free(
+    extent: &[Point2],
+    offset: (f64, f64),
+    res: f64,
+    wall_thickness: f64,
+    is_free: impl Fn(Point2) -> bool,
+) -> OccupancyGrid {
+    let (ox, oy) = offset;
+    let xs: Vec<f64> = extent.iter().map(|c| c.x).collect();
+    let ys: Vec<f64> = extent.iter().map(|c| c.y).collect();
+    let margin = wall_thickness + 2.0 * res;
     let min_x = xs.iter().copied().fold(f64::INFINITY, f64::min) - margin;
     let min_y = ys.iter().copied().fold(f64::INFINITY, f64::min) - margin;
     let max_x = xs.iter().copied().fold(f64::NEG_INFINITY, f64::max) + margin;
@@ -618,13 +634,12 @@ fn rasterize(rects: &[Rect], recesses: &[Rect], p: CourseParams) -> OccupancyGri
     let mut free = vec![false; width * height];
     for r in 0..height {
         for c in 0..width {
-            let q = grid.cell_center(c, r);
-            free[r * width + c] = rects.iter().any(|rect| rect.contains(q));
+            free[r * width + c] = is_free(grid.cell_center(c, r));
         }
     }
     // Occupied: not free, within `k` cells (Chebyshev) of a free cell;
     // separable dilation (rows, then columns).
-    let k = (p.wall_thickness / res).round().max(1.0) as usize;
+    let k = (wall_thickness / res).round().max(1.0) as usize;
     let mut near_row = vec![false; width * height];
     for r in 0..height {
         let row = &free[r * width..(r + 1) * width];

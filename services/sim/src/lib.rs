@@ -23,6 +23,7 @@
 pub mod calibration;
 pub mod course;
 pub mod lidar;
+pub mod oblique;
 pub mod odometry;
 pub mod pedestrians;
 pub mod robot;

@@ -121,17 +121,18 @@ fn receive_plumbing<P: Payload>(
     waits.try_run(|event| -> anyhow::Result<Control> {
         match event {
             LoopEvent::Ready(_) => {
-                let mut got = None;
-                link.subscriber
-                    .drain(|m| got = Some((m.header().stamp_ns, now_ns())))?;
-                if let Some((stamp, rx)) = got {
-                    if i >= args.warmup {
+                // Every sample drained counts: a late wake-up (or two
+                // sender ticks close together) finds two, and counting one
+                // would leave the receiver waiting for a sample never sent.
+                link.subscriber.drain(|m| {
+                    let (stamp, rx) = (m.header().stamp_ns, now_ns());
+                    if i >= args.warmup && i < total {
                         rec.oneway.push(rx.saturating_sub(stamp));
                         cpu.sample();
                     }
                     i += 1;
-                }
-                Ok(if i == total {
+                })?;
+                Ok(if i >= total {
                     Control::Stop
                 } else {
                     Control::Continue
