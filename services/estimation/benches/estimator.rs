@@ -163,6 +163,7 @@ fn waypoint_measurement_and_feedback(bencher: Bencher) {
             position: Point2::new(1000.0, 1.0),
             constraint: Constraint::Wall { d: 1.0 },
             wall_yaw: None,
+            corner_yaws: None,
         }],
     };
     let mut est = Estimator::new(
@@ -232,6 +233,7 @@ fn full_lidar_map_cycle(bencher: Bencher) {
             position: Point2::new(5.0, 1.0),
             constraint: Constraint::Wall { d: 1.0 },
             wall_yaw: None,
+            corner_yaws: None,
         }],
     };
     let params = EstimatorParams {

@@ -23,6 +23,7 @@ use mfnav_geom::Point2;
 use mfnav_world::{Constraint, Waypoint};
 use rand::{Rng, RngExt};
 use serde::{Deserialize, Serialize};
+use std::f64::consts::FRAC_PI_2;
 
 /// Why a cycle produced no waypoint measurement.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -44,16 +45,21 @@ pub enum NoMeasurement {
     /// The geometry does not decide the answer: the robot is on the fitted
     /// line, or a corner's walls are both at about 45 degrees to the axes.
     Ambiguous,
-    /// No two of the lines near a corner waypoint are roughly perpendicular.
+    /// No two of the lines near a corner waypoint meet at the corner's angle
+    /// (the one between its `wall_yaw` normals; without them, a right angle).
     NotPerpendicular,
     /// The measured position implies a pose correction beyond
     /// `gate_sigmas` of the pose uncertainty: most likely the wrong wall.
     Implausible,
+    /// Every straight segment near a wall waypoint with a `wall_yaw` crosses
+    /// the waypoint's wall (the end of the corridor, a side passage): its
+    /// distance would move the pose along the corridor by a wrong amount.
+    WrongWall,
 }
 
 impl NoMeasurement {
     /// Every reason, in a fixed order (for counters).
-    pub const ALL: [NoMeasurement; 10] = [
+    pub const ALL: [NoMeasurement; 11] = [
         NoMeasurement::NoActiveWaypoint,
         NoMeasurement::NoConstraint,
         NoMeasurement::TooFar,
@@ -64,6 +70,7 @@ impl NoMeasurement {
         NoMeasurement::Ambiguous,
         NoMeasurement::NotPerpendicular,
         NoMeasurement::Implausible,
+        NoMeasurement::WrongWall,
     ];
     /// Position in [`NoMeasurement::ALL`].
     pub fn index(self) -> usize {
@@ -150,6 +157,23 @@ pub fn measure<R: Rng + ?Sized>(
     p: &WaypointParams,
     rng: &mut R,
 ) -> Result<WallMeasurement, NoMeasurement> {
+    measure_with_heading(points, waypoint, robot, pose_cov, 0.0, p, rng)
+}
+
+/// [`measure`] for a robot whose heading has standard deviation
+/// `heading_sd` (radians): a wall waypoint with a `wall_yaw` takes only a
+/// segment whose normal is within `wall_angle_gate + 3 heading_sd` of that
+/// direction or of its opposite (the far side of a corridor), never one
+/// that crosses it ([`NoMeasurement::WrongWall`]).
+pub fn measure_with_heading<R: Rng + ?Sized>(
+    points: &[Point2],
+    waypoint: &Waypoint,
+    robot: Point2,
+    pose_cov: [[f64; 2]; 2],
+    heading_sd: f64,
+    p: &WaypointParams,
+    rng: &mut R,
+) -> Result<WallMeasurement, NoMeasurement> {
     let w = waypoint.position;
     let reach = match waypoint.constraint {
         Constraint::None => return Err(NoMeasurement::NoConstraint),
@@ -182,9 +206,18 @@ pub fn measure<R: Rng + ?Sized>(
             // segment that is not straight (a pedestrian, clutter) is
             // skipped together with its neighbourhood, so the wall beyond it
             // can still be measured.
-            let (lines, err) = candidate_lines(&cand, w, robot, p, rng, 3);
+            let (mut lines, err) = candidate_lines(&cand, w, robot, p, rng, 3);
             if lines.is_empty() {
                 return Err(err.unwrap_or(NoMeasurement::TooFewPoints));
+            }
+            if let Some(yaw) = waypoint.wall_yaw {
+                let expected = Point2::new(yaw.cos(), yaw.sin());
+                let gate = p.wall_angle_gate + 3.0 * heading_sd.max(0.0);
+                // Folded: the far side of a corridor (opposite normal) passes.
+                lines.retain(|l| l.normal.cross(expected).abs() <= gate.min(FRAC_PI_2).sin());
+                if lines.is_empty() {
+                    return Err(NoMeasurement::WrongWall);
+                }
             }
             for line in lines {
                 let s = line.signed_distance(w);
@@ -224,15 +257,15 @@ pub fn measure<R: Rng + ?Sized>(
             for i in 0..lines.len() {
                 for j in i + 1..lines.len() {
                     let (a, b) = (lines[i], lines[j]);
-                    if a.normal.dot(b.normal).abs() > p.corner_tolerance.sin() {
-                        continue;
-                    }
-                    let (ax, bx) = (a.normal.x.abs(), b.normal.x.abs());
-                    if (ax - bx).abs() < 0.1 {
-                        reason = NoMeasurement::Ambiguous;
-                        continue;
-                    }
-                    let (lx, ly) = if ax > bx { (a, b) } else { (b, a) };
+                    let (lx, ly) = match pair_corner_walls(a, b, waypoint.corner_yaws, p) {
+                        Ok(pair) => pair,
+                        Err(why) => {
+                            if why == NoMeasurement::Ambiguous {
+                                reason = why;
+                            }
+                            continue;
+                        }
+                    };
                     let Some(m) = corner(lx, ly, d_x, d_y, sigma2) else {
                         reason = NoMeasurement::Ambiguous;
                         continue;
@@ -252,6 +285,49 @@ pub fn measure<R: Rng + ?Sized>(
         }
         Constraint::None => Err(NoMeasurement::NoConstraint),
     }
+}
+
+/// Which of two fitted walls is a corner's `d_x` wall and which its `d_y`
+/// wall. With the waypoint's wall normals (`corner_yaws`) the walls may meet
+/// at any angle: the pair must meet at the angle between those normals
+/// (within `corner_tolerance`; the angle between two walls does not depend
+/// on the robot's heading error), in the order that matches it, the nearer
+/// rotation from the file's normals breaking a tie. Without them the walls
+/// must be roughly perpendicular and `d_x`'s is the one whose normal is
+/// closer to the map x axis ([`NoMeasurement::Ambiguous`] near 45 degrees).
+fn pair_corner_walls(
+    a: LineFit,
+    b: LineFit,
+    yaws: Option<[f64; 2]>,
+    p: &WaypointParams,
+) -> Result<(LineFit, LineFit), NoMeasurement> {
+    let Some([yx, yy]) = yaws else {
+        if a.normal.dot(b.normal).abs() > p.corner_tolerance.sin() {
+            return Err(NoMeasurement::NotPerpendicular);
+        }
+        let (ax, bx) = (a.normal.x.abs(), b.normal.x.abs());
+        if (ax - bx).abs() < 0.1 {
+            return Err(NoMeasurement::Ambiguous);
+        }
+        return Ok(if ax > bx { (a, b) } else { (b, a) });
+    };
+    let angle = |u: Point2, v: Point2| u.cross(v).atan2(u.dot(v));
+    let (ex, ey) = (
+        Point2::new(yx.cos(), yx.sin()),
+        Point2::new(yy.cos(), yy.sin()),
+    );
+    let designed = angle(ex, ey);
+    // (relative angle error, rotation from the file's normals, pair)
+    let score = |lx: LineFit, ly: LineFit| {
+        let rel = mfnav_geom::normalize_angle(angle(lx.normal, ly.normal) - designed).abs();
+        (rel, angle(ex, lx.normal).abs(), (lx, ly))
+    };
+    let (s1, s2) = (score(a, b), score(b, a));
+    let best = if (s1.0, s1.1) <= (s2.0, s2.1) { s1 } else { s2 };
+    if best.0 > p.corner_tolerance {
+        return Err(NoMeasurement::NotPerpendicular);
+    }
+    Ok(best.2)
 }
 
 /// The corner point `d_x` from wall `lx` and `d_y` from wall `ly` on their

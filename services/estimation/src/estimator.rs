@@ -269,7 +269,7 @@ pub struct Counters {
     pub measurements: u64,
     /// Cycles without measurement, per reason, indexed by
     /// [`NoMeasurement::index`].
-    pub no_measurement: [u64; 10],
+    pub no_measurement: [u64; NoMeasurement::ALL.len()],
     /// Feedback applications to the pose filter.
     pub feedback_applied: u64,
     /// Feedbacks that included a heading measurement from the wall.
@@ -574,6 +574,11 @@ fn validate_measurements(p: &EstimatorParams) -> Result<(), EstimatorError> {
         w.heading_gate_floor >= 0.0 && w.heading_gate_floor.is_finite(),
         "waypoint.heading_gate_floor",
         "must be finite and non-negative",
+    )?;
+    check(
+        w.wall_angle_gate > 0.0 && w.wall_angle_gate.is_finite(),
+        "waypoint.wall_angle_gate",
+        "must be a positive angle in radians",
     )?;
     let h = &p.health;
     check(
@@ -1193,11 +1198,12 @@ impl Estimator {
                 Err(NoMeasurement::TooFar)
             } else {
                 let pts = scan.points_in_frame(believed);
-                constraint::measure(
+                constraint::measure_with_heading(
                     &pts,
                     &wp,
                     believed.position(),
                     self.pose_cov_xy(),
+                    self.pose.covariance()[2][2].max(0.0).sqrt(),
                     &self.params.waypoint,
                     &mut self.ransac_rng,
                 )

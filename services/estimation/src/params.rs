@@ -513,6 +513,20 @@ pub struct WaypointParams {
     /// Largest deviation from perpendicular of the two lines of a corner,
     /// radians. Default 0.35 (20 deg).
     pub corner_tolerance: f64,
+    /// A wall waypoint with a `wall_yaw` takes only a fitted segment whose
+    /// normal is within this angle (plus three heading standard deviations)
+    /// of that direction, or of its opposite (the far side of a corridor),
+    /// radians: a wall crossing the waypoint's (the corridor's end, seen
+    /// before its corner) would move the pose along the corridor and shrink
+    /// the spread there, so that the next corner is gated out as
+    /// implausible. Default 0.5 (29 deg): between the heading error of the
+    /// own wall seen from a drifting pose (up to about 20 deg on the Radish
+    /// logs) and the crossing walls of buildings (85-95 deg on MIT CSAIL)
+    /// and of the oblique test worlds (40-75 deg). Measured with 10 feedback
+    /// seeds, dead reckoning: MIT 1.86 m without the gate, 2.01 / 1.84 /
+    /// 1.86 m at 0.35 / 0.5 / 0.8; Intel 11.33 m without, 10.76 / 10.37 /
+    /// 10.69 m; the oblique worlds' robots stop failing at corners.
+    pub wall_angle_gate: f64,
     /// No measurement while the believed robot is farther than this from the
     /// waypoint, metres. Default 6.0.
     pub max_robot_distance: f64,
@@ -579,6 +593,7 @@ impl Default for WaypointParams {
             max_rms: 0.04,
             ransac_iterations: 40,
             corner_tolerance: 0.35,
+            wall_angle_gate: 0.5,
             max_robot_distance: 6.0,
             feedback_min_ess: 0.3,
             feedback_max_stages: 8,

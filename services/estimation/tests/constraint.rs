@@ -25,6 +25,7 @@ fn wall_wp(x: f64, y: f64, d: f64) -> Waypoint {
         position: p(x, y),
         constraint: Constraint::Wall { d },
         wall_yaw: None,
+        corner_yaws: None,
     }
 }
 
@@ -111,6 +112,7 @@ fn slanted_wall_offset_is_along_its_normal() {
         position: wp_pos,
         constraint: Constraint::Wall { d: 1.0 },
         wall_yaw: None,
+        corner_yaws: None,
     };
     let m = measure(
         &pts,
@@ -178,6 +180,7 @@ fn corner_recovers_both_offsets() {
         position: p(19.0, 1.0),
         constraint: Constraint::Corner { d_x: 1.0, d_y: 1.0 },
         wall_yaw: None,
+        corner_yaws: None,
     };
     let truth = Pose2::new(16.0, 2.0, 0.0);
     let believed = Pose2::new(16.3, 2.4, 0.0);
@@ -217,6 +220,7 @@ fn corner_distances_are_assigned_by_normal_direction() {
         position: p(19.5, 1.5),
         constraint: Constraint::Corner { d_x: 0.5, d_y: 1.5 },
         wall_yaw: None,
+        corner_yaws: None,
     };
     let truth = Pose2::new(16.0, 2.0, 0.2);
     let pts = believed_points(&world, truth, truth, 0.0);
@@ -269,6 +273,7 @@ fn no_wall_gives_no_measurement_with_reason() {
         position: p(10.0, 1.0),
         constraint: Constraint::None,
         wall_yaw: None,
+        corner_yaws: None,
     };
     let r = measure(
         &pts,
@@ -321,6 +326,7 @@ fn corner_without_second_wall_is_rejected() {
         position: p(19.0, 1.0),
         constraint: Constraint::Corner { d_x: 1.0, d_y: 1.0 },
         wall_yaw: None,
+        corner_yaws: None,
     };
     let robot = Pose2::new(16.0, 1.5, 0.0);
     let pts = points(&world, robot, 0.0, 1);
@@ -345,6 +351,7 @@ fn corner_with_parallel_walls_is_not_perpendicular() {
         position: p(19.0, 0.8),
         constraint: Constraint::Corner { d_x: 0.8, d_y: 0.8 },
         wall_yaw: None,
+        corner_yaws: None,
     };
     let robot = Pose2::new(16.0, 0.9, 0.0);
     let pts = points(&world, robot, 0.0, 1);
@@ -407,4 +414,115 @@ fn a_pedestrian_near_the_waypoint_does_not_act_as_a_wall() {
             ),
         }
     }
+}
+
+/// A corner whose walls meet at 60 degrees, neither along a map axis: a
+/// corridor along direction `u` (yaw 20 deg) ending at a wall turned 60 deg
+/// from it. The waypoint is 1.0 m from the side wall and 1.2 m from the end
+/// wall; the robot believes it is 0.5 m behind and 0.3 m to the side.
+fn oblique_corner() -> (World, Waypoint, Pose2, Pose2) {
+    let yaw = 20f64.to_radians();
+    let u = p(yaw.cos(), yaw.sin());
+    let side_n = u.perp(); // side wall normal, into the corridor
+    let end_dir = p(
+        (yaw + 120f64.to_radians()).cos(),
+        (yaw + 120f64.to_radians()).sin(),
+    );
+    let corner = u.scale(20.0); // where the side wall meets the end wall
+    let world = World::default()
+        .wall(u.scale(-20.0), corner)
+        .wall(corner, corner + end_dir.scale(12.0));
+    // Normal of the end wall pointing back into the corridor.
+    let mut end_n = end_dir.perp();
+    if end_n.dot(u) > 0.0 {
+        end_n = end_n.scale(-1.0);
+    }
+    // D with side_n . D = 1.0 and end_n . (D - corner) = 1.2.
+    let (r1, r2) = (1.0, end_n.dot(corner) + 1.2);
+    let det = side_n.cross(end_n);
+    let d = p(
+        (r1 * end_n.y - r2 * side_n.y) / det,
+        (side_n.x * r2 - end_n.x * r1) / det,
+    );
+    let wp = Waypoint {
+        position: d,
+        constraint: Constraint::Corner { d_x: 1.0, d_y: 1.2 },
+        wall_yaw: None,
+        corner_yaws: Some([side_n.y.atan2(side_n.x), end_n.y.atan2(end_n.x)]),
+    };
+    let truth_pos = d - u.scale(3.0);
+    let truth = Pose2::new(truth_pos.x, truth_pos.y, yaw);
+    let b = truth_pos - u.scale(0.5) + side_n.scale(0.3);
+    (world, wp, truth, Pose2::new(b.x, b.y, yaw))
+}
+
+#[test]
+fn an_oblique_corner_with_its_wall_normals_recovers_both_offsets() {
+    let (world, wp, truth, believed) = oblique_corner();
+    let pts = believed_points(&world, truth, believed, 0.005);
+    let m = measure(
+        &pts,
+        &wp,
+        believed.position(),
+        BIG,
+        &WaypointParams::default(),
+        &mut rng(5),
+    )
+    .unwrap();
+    // The walls appear shifted by the belief's offset: D moves with them.
+    let expected = wp.position + (believed.position() - truth.position());
+    assert!(
+        m.measured.distance(expected) < 0.03,
+        "{:?} vs {expected:?}",
+        m.measured
+    );
+    assert_eq!(m.constraints.len(), 2);
+    // d_x (1.0) belongs to the side wall, d_y (1.2) to the end wall.
+    let [yx, _] = wp.corner_yaws.unwrap();
+    assert!(m.constraints[0].line.normal.dot(p(yx.cos(), yx.sin())) > 0.99);
+    assert_eq!((m.constraints[0].d, m.constraints[1].d), (1.0, 1.2));
+}
+
+#[test]
+fn an_oblique_corner_without_wall_normals_is_not_taken_for_a_right_angle() {
+    let (world, mut wp, truth, believed) = oblique_corner();
+    wp.corner_yaws = None;
+    let pts = believed_points(&world, truth, believed, 0.005);
+    let r = measure(
+        &pts,
+        &wp,
+        believed.position(),
+        BIG,
+        &WaypointParams::default(),
+        &mut rng(5),
+    );
+    assert_eq!(r.unwrap_err(), NoMeasurement::NotPerpendicular);
+}
+
+#[test]
+fn a_wall_waypoint_with_its_wall_direction_never_measures_the_crossing_wall() {
+    // The waypoint 1 m from the side wall of the oblique corridor and about
+    // 0.7 m from the end wall: the end wall's points are the nearest to it.
+    let (world, corner_wp, truth, believed) = oblique_corner();
+    let [side_yaw, _] = corner_wp.corner_yaws.unwrap();
+    let u = p(20f64.to_radians().cos(), 20f64.to_radians().sin());
+    let mut wp = wall_wp(0.0, 0.0, 1.0);
+    wp.position = corner_wp.position + u.scale(0.6);
+    let pts = believed_points(&world, truth, believed, 0.005);
+    let params = WaypointParams::default();
+    // Without the direction the nearest segment decides: the end wall.
+    let blind = measure(&pts, &wp, believed.position(), BIG, &params, &mut rng(5)).unwrap();
+    assert!(
+        blind.constraints[0].line.normal.dot(u).abs() > 0.5,
+        "end wall expected"
+    );
+    // With it the side wall is measured.
+    wp.wall_yaw = Some(side_yaw);
+    let m = measure(&pts, &wp, believed.position(), BIG, &params, &mut rng(5)).unwrap();
+    let n = m.constraints[0].line.normal;
+    assert!(n.dot(p(side_yaw.cos(), side_yaw.sin())) > 0.99, "{n:?}");
+    // And a waypoint whose only wall in reach crosses its direction is refused.
+    wp.wall_yaw = Some(side_yaw + 60f64.to_radians());
+    let r = measure(&pts, &wp, believed.position(), BIG, &params, &mut rng(5));
+    assert_eq!(r.unwrap_err(), NoMeasurement::WrongWall);
 }

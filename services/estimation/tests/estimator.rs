@@ -230,6 +230,7 @@ fn corner_feedback_corrects_both_directions() {
         position: p(19.0, 1.0),
         constraint: Constraint::Corner { d_x: 1.0, d_y: 1.0 },
         wall_yaw: None,
+        corner_yaws: None,
     };
     let start = Pose2::new(14.5, 1.0, 0.0);
     let believed = Pose2::new(15.0, 1.7, 0.0);
@@ -274,6 +275,7 @@ fn waypoint_spread_follows_the_pose_spread() {
         position: p(30.0, 1.0),
         constraint: Constraint::Wall { d: 1.0 },
         wall_yaw: None,
+        corner_yaws: None,
     };
     let mut est = dr(EstimatorParams::default(), vec![wp], Pose2::default(), 0.05);
     let spread = |est: &Estimator| {
@@ -478,6 +480,7 @@ fn resume_and_skip_advance_the_course() {
             position: p(5.0 * k as f64, 1.0),
             constraint: Constraint::Wall { d: 1.0 },
             wall_yaw: None,
+            corner_yaws: None,
         })
         .collect();
     let mut est = dr(EstimatorParams::default(), wps, Pose2::default(), 0.1);

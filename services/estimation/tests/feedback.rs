@@ -52,6 +52,7 @@ impl Corridor {
                     position: self.at(u, 1.0),
                     constraint: Constraint::Wall { d: 1.0 },
                     wall_yaw: None,
+                    corner_yaws: None,
                 })
                 .collect(),
         }

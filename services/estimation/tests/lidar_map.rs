@@ -167,6 +167,7 @@ fn lidar_and_waypoint_feedback_together_stay_accurate() {
             position: p(18.0, 1.0),
             constraint: Constraint::Wall { d: 1.0 },
             wall_yaw: None,
+            corner_yaws: None,
         }],
     };
     let truth: Vec<Pose2> = (0..=800)

@@ -354,3 +354,42 @@ fn a_png_map_gives_the_same_run_as_the_pgm() {
     assert!(a.contains("\"finished\""), "{a}");
     assert_eq!(a, b);
 }
+
+/// Walls in every direction: a generated loop of corridors meeting at
+/// 40-75 degree corners (`mfnav course-gen --course oblique-loop`), dead
+/// reckoning with the paper's noise. The feedback must work there as on the
+/// right-angled paper course: every trial finishes and ON beats OFF, at
+/// most 0.5 m on average. (Before corners were measured at their own angle
+/// and crossing walls gated out, ON was 0.46 m on this world with trials
+/// stuck at the corners, OFF 0.57 m; now 0.19 m.)
+#[test]
+fn feedback_wins_on_a_loop_with_oblique_corners() {
+    use mfnav_sim::oblique::{ObliqueParams, oblique_loop_course};
+    let c = oblique_loop_course(ObliqueParams::default()).expect("the oblique loop builds");
+    let spec = ExperimentSpec {
+        trials: 4,
+        modes: vec![false, true],
+        seed: 1,
+        config: StackConfig {
+            estimator: mfnav_estimation::EstimatorParams::fog_wheelchair(),
+            ..StackConfig::default()
+        },
+        map: c.grid,
+        waypoints: c.waypoints,
+        start: c.start,
+        threads: 0,
+    };
+    let r = run_experiment(&spec, |_, _| {}).unwrap();
+    let (off, on) = (r.runs.off.unwrap(), r.runs.on.unwrap());
+    let (off_m, on_m) = (
+        off.loc_error_mean_m.expect("OFF reached waypoints"),
+        on.loc_error_mean_m.expect("ON reached waypoints"),
+    );
+    eprintln!(
+        "oblique loop: OFF {off_m:.3} m ({} finished), ON {on_m:.3} m ({} finished)",
+        off.finished, on.finished
+    );
+    assert_eq!(on.finished, spec.trials, "ON: every trial finishes");
+    assert!(on_m < off_m, "ON {on_m:.3} m must beat OFF {off_m:.3} m");
+    assert!(on_m <= 0.5, "ON {on_m:.3} m");
+}

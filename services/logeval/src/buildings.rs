@@ -294,6 +294,7 @@ pub fn score_drive(
             position: start.position(),
             constraint: mfnav_world::Constraint::None,
             wall_yaw: None,
+            corner_yaws: None,
         }],
     };
     let est = Estimator::new(

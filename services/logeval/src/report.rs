@@ -113,6 +113,9 @@ pub struct FeedbackComparison {
     /// Measurements the plausibility gate rejected per ON run (mean): the
     /// wall fitted implied a correction beyond `gate_sigmas` (a wrong wall).
     pub implausible_rejected: f64,
+    /// Cycles per ON run (mean) whose only walls near the waypoint crossed
+    /// its `wall_yaw` (the wall-direction gate, `wall_angle_gate`).
+    pub wrong_wall_rejected: f64,
     /// Heading measurements applied per ON run (`paper+heading` only).
     pub heading_applied: f64,
     /// Heading measurements the heading gates rejected per ON run.
@@ -353,10 +356,11 @@ fn print_feedback(f: &FeedbackComparison) {
         f.on_waypoint_avg.1
     );
     println!(
-        "{:.1} feedback corrections per ON run, {:.3} ms CPU per scan; per ON run the gates rejected {:.1} implausible walls; heading measurements {:.1} applied, {:.1} rejected",
+        "{:.1} feedback corrections per ON run, {:.3} ms CPU per scan; per ON run the gates rejected {:.1} implausible walls and {:.1} crossing walls; heading measurements {:.1} applied, {:.1} rejected",
         f.feedback_applied,
         f.on_cpu_ms_per_scan,
         f.implausible_rejected,
+        f.wrong_wall_rejected,
         f.heading_applied,
         f.heading_rejected
     );

@@ -213,6 +213,7 @@ pub fn generate_waypoints(
                     position: p,
                     constraint: Constraint::Wall { d: wall.d },
                     wall_yaw: Some(wall.normal_yaw),
+                    corner_yaws: None,
                 },
                 stamp_ns: c.stamp_ns,
                 corrected_index: i,

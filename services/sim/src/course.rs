@@ -304,6 +304,7 @@ pub fn build_course(
                 Constraint::Wall { d }
             },
             wall_yaw: None,
+            corner_yaws: None,
         })
         .collect();
     let start_pose = Pose2::new(start.x, start.y, dirs[0].y.atan2(dirs[0].x));

@@ -16,10 +16,10 @@
 //! wall's direction as `wall_yaw`. A waypoint's foot on its wall keeps
 //! `corner_clearance` from the wall's ends, so the nearest wall segment can
 //! be fitted, but the other corridor's wall is near the first and last
-//! waypoints of every corridor, as on a real course. Where the straight
-//! line between two consecutive waypoints would pass closer than
-//! `path_clearance` to a wall (the inside of a sharp turn), a waypoint
-//! without constraint is put at the turn's centre. The start is on the
+//! waypoints of every corridor, as on a real course. Every turn has a
+//! corner waypoint (`Constraint::Corner` with both walls' normals in
+//! `corner_yaws`): `d_x` from the incoming corridor's outer wall and `d_y`
+//! from the outgoing one's, the wall ahead of the robot. The start is on the
 //! centre line of the first corridor 1.5 m before its first waypoint,
 //! facing along it; the course ends at the last waypoint of the last
 //! corridor, near the start.
@@ -48,7 +48,8 @@ pub struct ObliqueParams {
     pub waypoint_spacing: f64,
     /// Least distance along the wall from a waypoint's foot to the wall's ends.
     pub corner_clearance: f64,
-    /// Least clearance from the walls of the straight path between waypoints.
+    /// Least clearance from the walls of the straight path between
+    /// consecutive waypoints (the generator retries a loop without it).
     pub path_clearance: f64,
     /// Grid resolution.
     pub resolution: f64,
@@ -78,28 +79,39 @@ impl Default for ObliqueParams {
 pub fn oblique_loop_course(p: ObliqueParams) -> Result<Course, CourseError> {
     check(&p)?;
     let mut rng = SplitMix(p.seed ^ 0x6f62_6c69_7175_6521);
-    let loop_ =
-        (0..10_000)
-            .find_map(|_| try_loop(&p, &mut rng))
-            .ok_or(CourseError::BadGeometry {
-                index: 0,
-                why: "no loop with these turn and side ranges closes with room for the corridors",
-            })?;
     let half = 0.5 * p.corridor_width;
-    let outer = offset_polygon(&loop_.centre, &loop_.headings, half);
-    let inner = offset_polygon(&loop_.centre, &loop_.headings, -half);
-    let walls = Walls {
-        outer: outer.clone(),
-        inner: inner.clone(),
-    };
-    let grid = rasterize_free(&outer, (0.0, 0.0), p.resolution, p.wall_thickness, |q| {
-        inside_convex(&outer, q) && !inside_convex(&inner, q)
-    });
-    let waypoints = place_waypoints(&p, &loop_, &walls, &mut rng);
-    // On the centre line, 1.5 m before the first waypoint.
-    let u0 = heading_vec(loop_.headings[0]);
-    let first = waypoints.first().map_or(loop_.centre[0], |w| w.position);
-    let start = loop_.centre[0] + u0.scale((first - loop_.centre[0]).dot(u0) - 1.5);
+    let (loop_, walls, waypoints, start) = (0..10_000)
+        .find_map(|_| {
+            let loop_ = try_loop(&p, &mut rng)?;
+            let walls = Walls {
+                outer: offset_polygon(&loop_.centre, &loop_.headings, half),
+                inner: offset_polygon(&loop_.centre, &loop_.headings, -half),
+            };
+            let waypoints = place_waypoints(&p, &loop_, &walls, &mut rng);
+            // On the centre line, 1.5 m before the first waypoint.
+            let u0 = heading_vec(loop_.headings[0]);
+            let first = waypoints.first()?.position;
+            let start = loop_.centre[0] + u0.scale((first - loop_.centre[0]).dot(u0) - 1.5);
+            let path: Vec<Point2> = std::iter::once(start)
+                .chain(waypoints.iter().map(|w| w.position))
+                .collect();
+            let clear = path
+                .windows(2)
+                .all(|s| path_clearance(&walls, s[0], s[1]) >= p.path_clearance);
+            clear.then_some((loop_, walls, waypoints, start))
+        })
+        .ok_or(CourseError::BadGeometry {
+            index: 0,
+            why: "no loop with these turn and side ranges closes with room for the corridors \
+                  and a clear path between its waypoints",
+        })?;
+    let grid = rasterize_free(
+        &walls.outer,
+        (0.0, 0.0),
+        p.resolution,
+        p.wall_thickness,
+        |q| inside_convex(&walls.outer, q) && !inside_convex(&walls.inner, q),
+    );
     Ok(Course {
         grid,
         waypoints: WaypointList {
@@ -335,16 +347,43 @@ fn place_waypoints(
                 position,
                 constraint: Constraint::Wall { d },
                 wall_yaw: Some(normal.y.atan2(normal.x)),
+                corner_yaws: None,
             });
         }
-        if let (Some(prev), Some(next)) = (out.last(), along.first())
-            && path_clearance(walls, prev.position, next.position) < p.path_clearance
-        {
-            out.push(Waypoint::new(loop_.centre[i], Constraint::None));
+        if i > 0 {
+            out.push(corner_waypoint(p, loop_, walls, i, rng));
         }
         out.extend(along);
     }
     out
+}
+
+/// The corner waypoint of the turn into corridor `i`: `d_x` from the outer
+/// wall of corridor `i - 1` and `d_y` from the outer wall of corridor `i`
+/// (the wall ahead of the incoming robot), with both walls' normals.
+fn corner_waypoint(
+    p: &ObliqueParams,
+    loop_: &Loop,
+    walls: &Walls,
+    i: usize,
+    rng: &mut SplitMix,
+) -> Waypoint {
+    let n1 = heading_vec(loop_.headings[i - 1]).perp();
+    let n2 = heading_vec(loop_.headings[i]).perp();
+    let (d_x, d_y) = (rng.uniform(p.wall_distance), rng.uniform(p.wall_distance));
+    // n1 . D = n1 . outer[i-1] + d_x and n2 . D = n2 . outer[i] + d_y.
+    let (r1, r2) = (
+        n1.dot(walls.outer[i - 1]) + d_x,
+        n2.dot(walls.outer[i]) + d_y,
+    );
+    let det = n1.cross(n2);
+    let position = Point2::new((r1 * n2.y - r2 * n1.y) / det, (n1.x * r2 - n2.x * r1) / det);
+    Waypoint {
+        position,
+        constraint: Constraint::Corner { d_x, d_y },
+        wall_yaw: None,
+        corner_yaws: Some([n1.y.atan2(n1.x), n2.y.atan2(n2.x)]),
+    }
 }
 
 /// Least clearance from the walls along the straight path `a -> b`.
@@ -411,9 +450,19 @@ mod tests {
                 ahead > 1.0,
                 "seed {seed}: first waypoint {ahead:.2} m ahead"
             );
-            let mut wall_count = 0;
+            let (mut wall_count, mut corners) = (0, 0);
             for (k, w) in c.waypoints.waypoints.iter().enumerate() {
                 assert!(c.grid.is_free(w.position), "seed {seed} wp {k} not free");
+                if let Constraint::Corner { d_x, d_y } = w.constraint {
+                    for (yaw, d) in w.corner_yaws.unwrap().into_iter().zip([d_x, d_y]) {
+                        let hit = c.grid.raycast(w.position, yaw + PI, 5.0).unwrap();
+                        assert!(
+                            (hit - d).abs() <= 1.5 * p.resolution,
+                            "seed {seed} corner wp {k}: wall at {hit:.3} m behind, d = {d:.3}"
+                        );
+                    }
+                    corners += 1;
+                }
                 let Constraint::Wall { d } = w.constraint else {
                     continue;
                 };
@@ -435,6 +484,11 @@ mod tests {
             assert!(
                 wall_count >= 2 * p.corners,
                 "seed {seed}: {wall_count} wall waypoints"
+            );
+            assert_eq!(
+                corners,
+                p.corners - 1,
+                "seed {seed}: a corner waypoint at every turn"
             );
         }
     }

@@ -10,9 +10,13 @@
 //!   - {x: 5.0, y: 2.0}                    # no d: from the map, else none
 //!   - {x: 9.0, y: 1.0, d: 1.0, wall_yaw: 1.5708} # the wall's normal points +y
 //! ```
-//! `wall_yaw` (radians, optional, walls only): the map-frame direction of
-//! the wall's normal from the wall to the waypoint; with it the fitted wall
-//! also measures the robot's heading.
+//! `wall_yaw` (radians, optional): the map-frame direction of the wall's
+//! normal from the wall to the waypoint; with it the fitted wall also
+//! measures the robot's heading. A corner takes two, `wall_yaw: [yaw_x,
+//! yaw_y]`, the normals of the walls `d_x` and `d_y` are measured from:
+//! then its walls may meet at any angle and run in any direction (without
+//! them they are taken as roughly perpendicular, `d_x` from the wall whose
+//! normal is closer to the map x axis).
 //! CSV: one waypoint per line, `x,y[,d[,d2]]`; `#` starts a comment; blank
 //! lines and an optional `x,y,...` header line are skipped. `d` alone is a
 //! wall, `d,d2` a corner (`d_x`, `d_y`). The format is chosen by the file
@@ -190,34 +194,100 @@ struct FileYaml {
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
-struct EntryYaml {
+struct EntryFields {
     x: FiniteX,
     y: FiniteY,
     #[serde(default)]
     d: Option<DSpec>,
     #[serde(default)]
-    wall_yaw: Option<FiniteYaw>,
+    wall_yaw: Option<YawSpec>,
 }
 
-/// A finite `wall_yaw`, radians.
-struct FiniteYaw(f64);
+/// One waypoint entry, its `wall_yaw` checked against its `d`.
+#[derive(Deserialize)]
+#[serde(try_from = "EntryFields")]
+struct EntryYaml {
+    x: f64,
+    y: f64,
+    d: Option<Constraint>,
+    wall_yaw: Option<f64>,
+    corner_yaws: Option<[f64; 2]>,
+}
 
-impl<'de> Deserialize<'de> for FiniteYaw {
+impl TryFrom<EntryFields> for EntryYaml {
+    type Error = String;
+    fn try_from(e: EntryFields) -> Result<Self, String> {
+        let d = e.d.map(|d| d.0);
+        let (wall_yaw, corner_yaws) = match (e.wall_yaw.map(|y| y.0), d) {
+            (None, _) => (None, None),
+            (Some(YawSpecValue::One(y)), Some(Constraint::Corner { .. })) => {
+                return Err(format!(
+                    "field `wall_yaw`: a corner (`d: [d_x, d_y]`) takes one normal per wall, \
+                     `wall_yaw: [yaw_x, yaw_y]`, got the single {y}"
+                ));
+            }
+            (Some(YawSpecValue::One(y)), _) => (Some(y), None),
+            (Some(YawSpecValue::Two(y)), Some(Constraint::Corner { .. })) => (None, Some(y)),
+            (Some(YawSpecValue::Two(_)), _) => {
+                return Err("field `wall_yaw`: two normals belong to a corner \
+                            (`d: [d_x, d_y]`), this waypoint has one wall or none"
+                    .to_owned());
+            }
+        };
+        Ok(EntryYaml {
+            x: e.x.0,
+            y: e.y.0,
+            d,
+            wall_yaw,
+            corner_yaws,
+        })
+    }
+}
+
+/// A `wall_yaw` value: one angle (a wall) or two (a corner's walls).
+enum YawSpecValue {
+    One(f64),
+    Two([f64; 2]),
+}
+
+/// A finite `wall_yaw`, radians, or a list of two.
+struct YawSpec(YawSpecValue);
+
+impl<'de> Deserialize<'de> for YawSpec {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        let v = f64::deserialize(d)?;
-        if v.is_finite() {
-            Ok(FiniteYaw(mfnav_geom::normalize_angle(v)))
-        } else {
-            Err(de::Error::custom(format!(
+        #[derive(Deserialize)]
+        #[serde(untagged)]
+        enum Raw {
+            One(f64),
+            Many(Vec<f64>),
+        }
+        let vals = match Raw::deserialize(d).map_err(|_| {
+            de::Error::custom("wall_yaw must be an angle in radians or a list of two")
+        })? {
+            Raw::One(v) => vec![v],
+            Raw::Many(v) => v,
+        };
+        if let Some(v) = vals.iter().find(|v| !v.is_finite()) {
+            return Err(de::Error::custom(format!(
                 "wall_yaw must be a finite angle in radians, got {v}"
-            )))
+            )));
+        }
+        let n = mfnav_geom::normalize_angle;
+        match vals[..] {
+            [a] => Ok(YawSpec(YawSpecValue::One(n(a)))),
+            [a, b] => Ok(YawSpec(YawSpecValue::Two([n(a), n(b)]))),
+            _ => Err(de::Error::custom(format!(
+                "wall_yaw takes one angle (a wall) or two (a corner), got {}",
+                vals.len()
+            ))),
         }
     }
 }
 
 /// A waypoint as read from a file: the constraint is `None` when the file
-/// gave no `d`; the wall's normal direction when it gave `wall_yaw`.
-type RawWaypoint = (Point2, Option<Constraint>, Option<f64>);
+/// gave no `d`; the wall's normal direction when it gave `wall_yaw` (a
+/// corner's two, the last field).
+type RawWaypoint = (Point2, Option<Constraint>, Option<f64>, Option<[f64; 2]>);
 
 /// Loads a waypoint file (YAML, or CSV when the extension is `.csv`).
 ///
@@ -261,7 +331,7 @@ pub fn parse_waypoints(
     }
     let waypoints: Vec<Waypoint> = raw
         .into_iter()
-        .map(|(position, c, wall_yaw)| Waypoint {
+        .map(|(position, c, wall_yaw, corner_yaws)| Waypoint {
             position,
             constraint: c.unwrap_or_else(|| {
                 map.map_or(Constraint::None, |m| {
@@ -269,6 +339,7 @@ pub fn parse_waypoints(
                 })
             }),
             wall_yaw,
+            corner_yaws,
         })
         .collect();
     if let Some(m) = map {
@@ -301,13 +372,7 @@ fn parse_yaml(path: &Path, text: &str) -> Result<(String, f64, Vec<RawWaypoint>)
     let raw = file
         .waypoints
         .into_iter()
-        .map(|e| {
-            (
-                Point2::new(e.x.0, e.y.0),
-                e.d.map(|d| d.0),
-                e.wall_yaw.map(|y| y.0),
-            )
-        })
+        .map(|e| (Point2::new(e.x, e.y), e.d, e.wall_yaw, e.corner_yaws))
         .collect();
     Ok((
         frame,
@@ -367,7 +432,7 @@ fn parse_csv(path: &Path, text: &str) -> Result<Vec<RawWaypoint>, WaypointError>
                 d_y: vals[3],
             }),
         };
-        out.push((Point2::new(vals[0], vals[1]), c, None));
+        out.push((Point2::new(vals[0], vals[1]), c, None, None));
     }
     Ok(out)
 }
@@ -441,6 +506,9 @@ pub fn waypoints_yaml_string(list: &WaypointList) -> String {
             }
             Constraint::Corner { d_x, d_y } => {
                 let _ = write!(s, ", d: [{d_x:?}, {d_y:?}]");
+                if let Some([a, b]) = w.corner_yaws {
+                    let _ = write!(s, ", wall_yaw: [{a:?}, {b:?}]");
+                }
             }
         }
         s.push_str("}\n");
@@ -553,16 +621,31 @@ mod tests {
                     position: Point2::new(0.1 + 0.2, -21.35),
                     constraint: Constraint::Corner { d_x: 1.0, d_y: 0.7 },
                     wall_yaw: None,
+                    corner_yaws: None,
+                },
+                Waypoint {
+                    position: Point2::new(5.0, -2.0),
+                    constraint: Constraint::Corner { d_x: 1.1, d_y: 0.9 },
+                    wall_yaw: None,
+                    corner_yaws: Some([0.35, 2.2]),
+                },
+                Waypoint {
+                    position: Point2::new(6.0, -2.0),
+                    constraint: Constraint::Wall { d: 0.9 },
+                    wall_yaw: Some(-1.2),
+                    corner_yaws: None,
                 },
                 Waypoint {
                     position: Point2::new(3.0, 4.0),
                     constraint: Constraint::Wall { d: 1.25 },
                     wall_yaw: None,
+                    corner_yaws: None,
                 },
                 Waypoint {
                     position: Point2::new(-1e-3, 1e6),
                     constraint: Constraint::None,
                     wall_yaw: None,
+                    corner_yaws: None,
                 },
             ],
         };
@@ -580,6 +663,26 @@ mod tests {
             ("waypoints:\n  - {x: 1, y: 2, d: [1.0, 2.0, 3.0]}\n", 2, "d"),
             ("waypoints:\n  - {x: 1, y: 2, d: [1.0, 0]}\n", 2, "d"),
             ("waypoints:\n  - {x: 1, y: 2, z: 3}\n", 2, "z"),
+            (
+                "waypoints:\n  - {x: 1, y: 2, d: 1.0, wall_yaw: [1.0, 2.0]}\n",
+                2,
+                "wall_yaw",
+            ),
+            (
+                "waypoints:\n  - {x: 1, y: 2, d: [1.0, 1.0], wall_yaw: 1.0}\n",
+                2,
+                "wall_yaw",
+            ),
+            (
+                "waypoints:\n  - {x: 1, y: 2, d: [1.0, 1.0], wall_yaw: [1, 2, 3]}\n",
+                2,
+                "wall_yaw",
+            ),
+            (
+                "waypoints:\n  - {x: 1, y: 2, d: 1.0, wall_yaw: .inf}\n",
+                2,
+                "wall_yaw",
+            ),
             (
                 "switch_radius: 0.0\nwaypoints:\n  - {x: 1, y: 2}\n",
                 1,

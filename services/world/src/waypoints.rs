@@ -37,10 +37,17 @@ pub struct Waypoint {
     /// For a [`Constraint::Wall`]: the map-frame direction of the wall's
     /// normal, pointing from the wall to the waypoint, radians. With it the
     /// wall fitted in a scan also measures the robot's heading (the
-    /// estimator's `paper+heading` feedback). Corners need none: their walls
-    /// are the map axes (the `d_x`/`d_y` convention).
+    /// estimator's `paper+heading` feedback). Corners have theirs in
+    /// [`Waypoint::corner_yaws`].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub wall_yaw: Option<f64>,
+    /// For a [`Constraint::Corner`]: the map-frame directions of the normals
+    /// of the walls `d_x` and `d_y` are measured from (each pointing from
+    /// its wall to the waypoint), radians. With them the corner's walls may
+    /// meet at any angle; without them they are roughly perpendicular and
+    /// told apart by the map axes.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub corner_yaws: Option<[f64; 2]>,
 }
 
 impl Waypoint {
@@ -50,6 +57,7 @@ impl Waypoint {
             position,
             constraint,
             wall_yaw: None,
+            corner_yaws: None,
         }
     }
 }
