@@ -287,6 +287,110 @@ pub fn measure_with_heading<R: Rng + ?Sized>(
     }
 }
 
+/// The wall ahead: the end wall of a corner waypoint seen from far down the
+/// corridor that leads to it (beyond `max_robot_distance`, up to
+/// `wall_ahead_range`). It fixes the position *along* the corridor, which
+/// the side walls of the waypoints before it do not: a single constraint,
+/// `d` from the wall whose normal faces the robot (of the corner's two: by
+/// `corner_yaws`, else the map axis the robot is farther along). Points are
+/// taken in a band around where that wall should be (its distance
+/// uncertain by `search_margin` + `search_sigmas` pose sigmas, across
+/// `segment_radius` + the corner's larger `d` of the waypoint), fitted as
+/// in [`fit_line`] with half the inlier share (the band also catches the
+/// side wall near the corner), and gated: the fitted normal within
+/// `wall_angle_gate` + 3 heading sigmas of the expected one, the implied
+/// shift within `gate_sigmas` of the pose spread along it.
+#[allow(clippy::too_many_arguments)]
+pub fn measure_wall_ahead<R: Rng + ?Sized>(
+    points: &[Point2],
+    corner: &Waypoint,
+    robot: Point2,
+    pose_cov: [[f64; 2]; 2],
+    heading_sd: f64,
+    p: &WaypointParams,
+    rng: &mut R,
+) -> Result<WallMeasurement, NoMeasurement> {
+    let Constraint::Corner { d_x, d_y } = corner.constraint else {
+        return Err(NoMeasurement::NoConstraint);
+    };
+    let w = corner.position;
+    let to_robot = robot - w;
+    let range = to_robot.norm();
+    if range > p.wall_ahead_range {
+        return Err(NoMeasurement::TooFar);
+    }
+    let (n, d) = end_wall(corner, d_x, d_y, to_robot).ok_or(NoMeasurement::Ambiguous)?;
+    let t = n.perp();
+    let pc = sanitize_cov(pose_cov);
+    let var_n = n.x * n.x * pc[0][0] + 2.0 * n.x * n.y * pc[0][1] + n.y * n.y * pc[1][1];
+    let band = p.search_margin + p.search_sigmas * var_n.max(0.0).sqrt();
+    let across = p.segment_radius + d_x.max(d_y);
+    let foot = w - n.scale(d);
+    let cand: Vec<Point2> = points
+        .iter()
+        .copied()
+        .filter(|q| {
+            q.is_finite() && n.dot(*q - foot).abs() <= band && t.dot(*q - foot).abs() <= across
+        })
+        .collect();
+    if cand.len() < p.min_points.max(2) {
+        return Err(NoMeasurement::NoWallNear);
+    }
+    let loose = WaypointParams {
+        min_inlier_ratio: 0.5 * p.min_inlier_ratio,
+        ..p.clone()
+    };
+    let mut line = fit_line(&cand, &loose, rng)?;
+    if line.signed_distance(robot) < 0.0 {
+        line.normal = line.normal.scale(-1.0);
+    }
+    let gate = (p.wall_angle_gate + 3.0 * heading_sd.max(0.0)).min(FRAC_PI_2);
+    if line.normal.dot(n) < gate.cos() {
+        return Err(NoMeasurement::WrongWall);
+    }
+    let nf = line.normal;
+    // The waypoint is `d` from the fitted wall: its shift along the normal.
+    let shift = nf.dot(line.point - w) + d;
+    let floor2 = p.gate_floor * p.gate_floor + p.measurement_sigma * p.measurement_sigma;
+    let var = nf.x * nf.x * pc[0][0] + 2.0 * nf.x * nf.y * pc[0][1] + nf.y * nf.y * pc[1][1];
+    if shift * shift > p.gate_sigmas * p.gate_sigmas * (var + floor2) {
+        return Err(NoMeasurement::Implausible);
+    }
+    let sigma2 = p.measurement_sigma * p.measurement_sigma;
+    Ok(WallMeasurement {
+        measured: w + nf.scale(shift),
+        foot: w - nf.scale(nf.dot(w - line.point)),
+        constraints: vec![WallConstraint { line, d }],
+        information: [
+            [nf.x * nf.x / sigma2, nf.x * nf.y / sigma2],
+            [nf.x * nf.y / sigma2, nf.y * nf.y / sigma2],
+        ],
+    })
+}
+
+/// The normal (from the wall to the waypoint) and distance of the corner's
+/// wall that faces a robot at `to_robot` from it.
+fn end_wall(corner: &Waypoint, d_x: f64, d_y: f64, to_robot: Point2) -> Option<(Point2, f64)> {
+    let dir = to_robot.normalized()?;
+    let candidates: [(Point2, f64); 2] = match corner.corner_yaws {
+        Some([yx, yy]) => [
+            (Point2::new(yx.cos(), yx.sin()), d_x),
+            (Point2::new(yy.cos(), yy.sin()), d_y),
+        ],
+        None => [
+            (Point2::new(dir.x.signum(), 0.0), d_x),
+            (Point2::new(0.0, dir.y.signum()), d_y),
+        ],
+    };
+    let best = if candidates[0].0.dot(dir) >= candidates[1].0.dot(dir) {
+        candidates[0]
+    } else {
+        candidates[1]
+    };
+    // The robot must be in front of that wall, looking at it.
+    (best.0.dot(dir) > 0.5).then_some(best)
+}
+
 /// Which of two fitted walls is a corner's `d_x` wall and which its `d_y`
 /// wall. With the waypoint's wall normals (`corner_yaws`) the walls may meet
 /// at any angle: the pair must meet at the angle between those normals

@@ -276,6 +276,10 @@ pub struct Counters {
     pub heading_applied: u64,
     /// Heading measurements rejected by the heading gate.
     pub heading_rejected: u64,
+    /// Feedbacks from the end wall of the corner ahead (`wall_ahead_range`).
+    pub wall_ahead_applied: u64,
+    /// End walls ahead that the angle or plausibility gate rejected.
+    pub wall_ahead_rejected: u64,
     /// Waypoints reached.
     pub waypoints_reached: u64,
     /// Times the LOST flag was raised.
@@ -574,6 +578,11 @@ fn validate_measurements(p: &EstimatorParams) -> Result<(), EstimatorError> {
         w.heading_gate_floor >= 0.0 && w.heading_gate_floor.is_finite(),
         "waypoint.heading_gate_floor",
         "must be finite and non-negative",
+    )?;
+    check(
+        w.wall_ahead_range >= 0.0 && w.wall_ahead_range.is_finite(),
+        "waypoint.wall_ahead_range",
+        "must be finite and non-negative (0: off)",
     )?;
     check(
         w.wall_angle_gate > 0.0 && w.wall_angle_gate.is_finite(),
@@ -1107,6 +1116,11 @@ impl Estimator {
             self.counters.feedback_applied += 1;
             self.counters.resamples += 1;
         }
+        // 5b. The wall ahead of the next corner fixes the position along
+        // the corridor that leads to it.
+        if self.params.feedback && due && self.params.waypoint.wall_ahead_range > 0.0 {
+            self.wall_ahead(&scan, active, measurement.is_ok(), &mut rep);
+        }
         // 6. ESS-triggered resampling after a LIDAR correction; while LOST,
         // every correction resamples and injects random poses.
         let lost = self.health.lost;
@@ -1285,6 +1299,19 @@ impl Estimator {
     /// about, is removed after resampling.
     fn feedback(&mut self, m: &WallMeasurement, believed: Pose2) -> FeedbackReport {
         let w = self.states[self.seq.active()].nominal;
+        let heading = self.heading_measurement(m, believed);
+        self.feedback_at(m, believed, w, heading)
+    }
+
+    /// The feedback of measurement `m` of the waypoint whose nominal
+    /// position is `w`, with an optional heading measurement beside it.
+    fn feedback_at(
+        &mut self,
+        m: &WallMeasurement,
+        believed: Pose2,
+        w: Point2,
+        heading: Option<(f64, f64)>,
+    ) -> FeedbackReport {
         let pending = self.pending;
         let inv = believed.inverse();
         // Lines in the robot frame of the believed pose.
@@ -1298,7 +1325,6 @@ impl Estimator {
             })
             .collect();
         let s2 = self.params.waypoint.measurement_sigma.powi(2);
-        let heading = self.heading_measurement(m, believed);
         let before = self.pose.mean();
         let normals: Vec<Point2> = m.constraints.iter().map(|c| c.line.normal).collect();
         let wpp = &self.params.waypoint;
@@ -1342,6 +1368,67 @@ impl Estimator {
             free_direction: m.free_direction(),
             heading,
         }
+    }
+
+    /// Step 5b: the end wall of the next corner waypoint (the active one
+    /// when it is too far for its own measurement, or the one after an
+    /// active wall waypoint) as a single constraint on the pose.
+    fn wall_ahead(
+        &mut self,
+        scan: &ScanView<'_>,
+        active: usize,
+        measured_active: bool,
+        rep: &mut CycleReport,
+    ) {
+        let wps = &self.waypoints.waypoints;
+        let is_corner = |i: usize| {
+            wps.get(i)
+                .is_some_and(|w| matches!(w.constraint, Constraint::Corner { .. }))
+        };
+        let target = if is_corner(active) {
+            if measured_active {
+                return;
+            }
+            active
+        } else if active < wps.len() && is_corner(active + 1) {
+            active + 1
+        } else {
+            return;
+        };
+        let corner = wps[target];
+        let believed = self.pose.mean().compose(self.pending);
+        if believed.position().distance(corner.position) <= self.params.waypoint.max_robot_distance
+            && target == active
+        {
+            return;
+        }
+        let pts = scan.points_in_frame(believed);
+        let heading_sd = self.pose.covariance()[2][2].max(0.0).sqrt();
+        let m = match constraint::measure_wall_ahead(
+            &pts,
+            &corner,
+            believed.position(),
+            self.pose_cov_xy(),
+            heading_sd,
+            &self.params.waypoint,
+            &mut self.ransac_rng,
+        ) {
+            Ok(m) => m,
+            Err(NoMeasurement::Implausible | NoMeasurement::WrongWall) => {
+                self.counters.wall_ahead_rejected += 1;
+                return;
+            }
+            Err(_) => return,
+        };
+        let fb = self.feedback_at(&m, believed, corner.position, None);
+        if active < self.states.len() {
+            self.wp.shift(fb.shift);
+            let cov = self.pose_cov_xy();
+            self.wp.follow_pose_spread(cov);
+        }
+        rep.resampled = true;
+        self.counters.wall_ahead_applied += 1;
+        self.counters.resamples += 1;
     }
 
     /// The robot's heading measured by the first wall of `m` (map frame) and

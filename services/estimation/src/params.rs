@@ -527,6 +527,16 @@ pub struct WaypointParams {
     /// 1.86 m at 0.35 / 0.5 / 0.8; Intel 11.33 m without, 10.76 / 10.37 /
     /// 10.69 m; the oblique worlds' robots stop failing at corners.
     pub wall_angle_gate: f64,
+    /// The wall ahead (issue item "a wall ahead"): while the robot is
+    /// farther than `max_robot_distance` from the next corner waypoint (the
+    /// active one, or the one after an active wall waypoint), the corner's
+    /// end wall is measured up to this distance and fixes the position
+    /// along the corridor, which side walls never do; metres, 0 turns it
+    /// off. Default 100.0, beyond any indoor LIDAR: the sensor's own range
+    /// decides (a wall it does not see gives no measurement). On the
+    /// paper's course (UTM-30LX, 30 m) it takes feedback ON from 0.15 to
+    /// 0.08 m average, waypoint 6 from 0.81 to 0.02 m.
+    pub wall_ahead_range: f64,
     /// No measurement while the believed robot is farther than this from the
     /// waypoint, metres. Default 6.0.
     pub max_robot_distance: f64,
@@ -594,6 +604,7 @@ impl Default for WaypointParams {
             ransac_iterations: 40,
             corner_tolerance: 0.35,
             wall_angle_gate: 0.5,
+            wall_ahead_range: 100.0,
             max_robot_distance: 6.0,
             feedback_min_ess: 0.3,
             feedback_max_stages: 8,

@@ -526,3 +526,70 @@ fn a_wall_waypoint_with_its_wall_direction_never_measures_the_crossing_wall() {
     let r = measure(&pts, &wp, believed.position(), BIG, &params, &mut rng(5));
     assert_eq!(r.unwrap_err(), NoMeasurement::WrongWall);
 }
+
+#[test]
+fn the_wall_ahead_of_a_corner_fixes_the_position_along_the_corridor() {
+    // A corridor along +x between y = 0 and y = 2.5, ending at x = 30. The
+    // corner waypoint (20 m ahead of the robot) is 1 m from the end wall
+    // and 1 m from the side wall y = 0. The robot believes it is 0.8 m
+    // further along than it is: in the believed frame the end wall (and so
+    // the measured waypoint) lies 0.8 m further along too.
+    let world = World::default()
+        .wall(p(-10.0, 0.0), p(30.0, 0.0))
+        .wall(p(-10.0, 2.5), p(30.0, 2.5))
+        .wall(p(30.0, 0.0), p(30.0, 2.5));
+    let corner = Waypoint {
+        position: p(29.0, 1.0),
+        constraint: Constraint::Corner { d_x: 1.0, d_y: 1.0 },
+        wall_yaw: None,
+        corner_yaws: None,
+    };
+    let truth = Pose2::new(9.0, 1.25, 0.0);
+    let believed = Pose2::new(9.8, 1.25, 0.0);
+    let pts = believed_points(&world, truth, believed, 0.01);
+    let params = WaypointParams::default();
+    let m = mfnav_estimation::constraint::measure_wall_ahead(
+        &pts,
+        &corner,
+        believed.position(),
+        [[1.0, 0.0], [0.0, 0.1]],
+        0.01,
+        &params,
+        &mut rng(5),
+    )
+    .unwrap();
+    assert_eq!(m.constraints.len(), 1);
+    let n = m.constraints[0].line.normal;
+    assert!(n.x < -0.99, "the end wall faces the robot: {n:?}");
+    // D moves with the wall: 0.8 m along the corridor, nothing across.
+    assert!((m.measured.x - 29.8).abs() < 0.05, "{:?}", m.measured);
+    assert!((m.measured.y - 1.0).abs() < 0.01, "{:?}", m.measured);
+    // Out of range, or with a pose that rules the shift out: nothing.
+    let short = WaypointParams {
+        wall_ahead_range: 15.0,
+        ..params.clone()
+    };
+    let far = mfnav_estimation::constraint::measure_wall_ahead(
+        &pts,
+        &corner,
+        believed.position(),
+        [[1.0, 0.0], [0.0, 0.1]],
+        0.01,
+        &short,
+        &mut rng(5),
+    );
+    assert_eq!(far.unwrap_err(), NoMeasurement::TooFar);
+    let tight = mfnav_estimation::constraint::measure_wall_ahead(
+        &pts,
+        &corner,
+        believed.position(),
+        [[0.001, 0.0], [0.0, 0.001]],
+        0.0,
+        &WaypointParams {
+            gate_floor: 0.05,
+            ..params
+        },
+        &mut rng(5),
+    );
+    assert_eq!(tight.unwrap_err(), NoMeasurement::Implausible);
+}
