@@ -28,6 +28,13 @@ pub struct SuiteArgs {
     /// Seeds of every building's drive.
     #[arg(long, default_value = "1-3", value_parser = crate::args::parse_seeds)]
     pub building_seeds: Seeds,
+    /// The waypoint feedback in every building: dead reckoning, waypoints
+    /// every 4 m of the path where a straight wall is near, courses of 5,
+    /// feedback OFF and ON with this many estimator seeds on the drive of
+    /// the first building seed (as `eval-log --feedback-seeds` on a real
+    /// log); 0: not run.
+    #[arg(long, default_value_t = 0)]
+    pub feedback_seeds: usize,
     /// Only the logs and buildings whose name contains one of these.
     #[arg(long, value_delimiter = ',')]
     pub only: Vec<String>,
@@ -87,6 +94,10 @@ pub struct BuildingRow {
     pub lost_updates: u64,
     /// Lowest smoothed beam-match share of any seed.
     pub lowest_beam_match: f64,
+    /// The waypoint feedback in dead reckoning (`--feedback-seeds`): average
+    /// self-position error over the waypoint positions of a course, metres,
+    /// (OFF, ON).
+    pub feedback: Option<(f64, f64)>,
 }
 
 /// The whole suite.
@@ -138,10 +149,16 @@ pub fn run_suite(args: &SuiteArgs) -> anyhow::Result<SuiteReport> {
                 .to_string_lossy()
                 .to_string();
             if wanted(&args.only, &name) {
-                let row = building_row(&log, &params, &args.building_seeds)?;
+                let row = building_row(&log, &params, &args.building_seeds, args.feedback_seeds)?;
                 eprintln!(
-                    "{:<20} mean {:.3} m  worst {:.3} m  max {:.3} m",
-                    row.building, row.mean, row.worst, row.max
+                    "{:<20} mean {:.3} m  worst {:.3} m  max {:.3} m{}",
+                    row.building,
+                    row.mean,
+                    row.worst,
+                    row.max,
+                    row.feedback.map_or(String::new(), |(off, on)| format!(
+                        "  feedback OFF {off:.2} m  ON {on:.2} m"
+                    ))
                 );
                 report.buildings.push(row);
             }
@@ -208,9 +225,14 @@ fn building_row(
     log: &std::path::Path,
     params: &EstimatorParams,
     seeds: &Seeds,
+    feedback_seeds: usize,
 ) -> anyhow::Result<BuildingRow> {
     let b = load_building(log)?;
     let drive = DriveParams::default();
+    let feedback = match (feedback_seeds, seeds.0.first()) {
+        (n, Some(&seed)) if n > 0 => building_feedback(&b, seed, &drive, params, n)?,
+        _ => None,
+    };
     // The seeds run side by side (each replay is single-threaded).
     let runs: Vec<anyhow::Result<DriveScore>> = std::thread::scope(|scope| {
         let handles: Vec<_> = seeds
@@ -245,7 +267,55 @@ fn building_row(
             .map(|r| r.lowest_beam_match)
             .fold(f64::INFINITY, f64::min),
         runs,
+        feedback,
     })
+}
+
+/// The feedback comparison on one drive through building `b`: its truth
+/// plays the corrected poses of a real log (where the waypoints go, where
+/// each course starts, what the errors are measured against). `None` when
+/// the building has too few straight walls near its path for one course.
+fn building_feedback(
+    b: &crate::buildings::Building,
+    seed: u64,
+    drive: &DriveParams,
+    params: &EstimatorParams,
+    seeds: usize,
+) -> anyhow::Result<Option<(f64, f64)>> {
+    const PER_COURSE: usize = 5;
+    let gen_params = crate::waypoints::WaypointGenParams::default();
+    let d = simulate(b, seed, drive);
+    let truth: Vec<crate::truth::CorrectedPose> = d
+        .truth
+        .iter()
+        .enumerate()
+        .map(|(i, &(stamp_ns, pose))| crate::truth::CorrectedPose {
+            raw_index: i,
+            stamp_ns,
+            pose,
+            mean_diff: 0.0,
+        })
+        .collect();
+    let placed = crate::waypoints::generate_waypoints(&b.map, &truth, &gen_params);
+    if placed.len() < PER_COURSE {
+        eprintln!(
+            "{}: {} waypoints along the path, not one course of {PER_COURSE}: no feedback figures",
+            b.name,
+            placed.len()
+        );
+        return Ok(None);
+    }
+    let cmp = crate::feedback::feedback_comparison(
+        &d.log,
+        &truth,
+        &b.map,
+        params,
+        &gen_params,
+        PER_COURSE,
+        seeds,
+    )
+    .with_context(|| format!("the feedback comparison in {}", b.name))?;
+    Ok(Some((cmp.off_pose_avg.0, cmp.on_pose_avg.0)))
 }
 
 /// The suite as markdown tables.
@@ -270,10 +340,16 @@ pub fn markdown(r: &SuiteReport) -> String {
         s.push('\n');
     }
     if !r.buildings.is_empty() {
-        s.push_str("| building | path | seeds | mean position error | worst seed | max | odometry alone | LOST updates | lowest beam match |\n|---|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+        let fb = r.buildings.iter().any(|b| b.feedback.is_some());
+        s.push_str("| building | path | seeds | mean position error | worst seed | max | odometry alone | LOST updates | lowest beam match |");
+        s.push_str(if fb {
+            " feedback OFF (dead reckoning) | feedback ON |\n|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n"
+        } else {
+            "\n|---|---:|---:|---:|---:|---:|---:|---:|---:|\n"
+        });
         for row in &r.buildings {
             s.push_str(&format!(
-                "| {} | {:.0} m | {} | {:.3} m | {:.3} m | {:.2} m | {:.2} m | {} | {:.2} |\n",
+                "| {} | {:.0} m | {} | {:.3} m | {:.3} m | {:.2} m | {:.2} m | {} | {:.2} |",
                 row.building,
                 row.path_m,
                 row.runs.len(),
@@ -284,6 +360,12 @@ pub fn markdown(r: &SuiteReport) -> String {
                 row.lost_updates,
                 row.lowest_beam_match
             ));
+            if fb {
+                s.push_str(&row.feedback.map_or(" - | - |".to_owned(), |(off, on)| {
+                    format!(" {off:.2} m | {on:.2} m |")
+                }));
+            }
+            s.push('\n');
         }
     }
     s

@@ -15,6 +15,7 @@ fn a_simulated_drive_through_a_building_holds_with_the_defaults() {
         buildings: Some(buildings()),
         radish_seeds: mfnav_logeval::args::parse_seeds("1").unwrap(),
         building_seeds: mfnav_logeval::args::parse_seeds("2").unwrap(),
+        feedback_seeds: 1,
         only: vec!["seattle".into(), "orebro".into(), "freiburg-101".into()],
         config: None,
         markdown: None,
@@ -42,5 +43,17 @@ fn a_simulated_drive_through_a_building_holds_with_the_defaults() {
             row.lost_updates, 0,
             "{b}: a false LOST on a localised drive"
         );
+        // The waypoint feedback in dead reckoning: measured in every
+        // building of this run, and where corridors give straight walls
+        // (Seattle, Orebro: 5.95 -> 1.87 m and 18.9 -> 9.4 m with 3 seeds)
+        // it must win clearly.
+        let (off, on) = row.feedback.expect("feedback figures");
+        eprintln!("{b}: feedback OFF {off:.2} m, ON {on:.2} m");
+        if b == "seattle" || b == "orebro" {
+            assert!(
+                on < 0.75 * off,
+                "{b}: feedback ON {on:.2} m vs OFF {off:.2} m"
+            );
+        }
     }
 }
