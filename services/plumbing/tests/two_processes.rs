@@ -44,8 +44,11 @@ fn scans_and_odometry_cross_between_processes_in_order() {
     std::thread::sleep(Duration::from_millis(200));
     listener.signal(libc::SIGCONT);
 
+    // 10 ms apart: the test is about order and content, and a 16-sample
+    // buffer then leaves 160 ms for a listener that a loaded machine (or
+    // the stop above) delays, where 2 ms left 32.
     let count = 40;
-    let mut talker = start_talker(&ns, count, 2);
+    let mut talker = start_talker(&ns, count, 10);
 
     let last_scan = format!("scan {} ", count - 1);
     assert!(
