@@ -152,22 +152,36 @@ fn dead_reckoning_predict(bencher: Bencher) {
     bencher.bench_local(|| f.predict_delta(black_box(Pose2::new(0.2, 0.01, 0.02))));
 }
 
-#[divan::bench]
-fn waypoint_measurement_and_feedback(bencher: Bencher) {
+/// With `heading_and_wall_ahead`: the waypoint gives its wall's direction
+/// and the heading feedback is on (`paper+heading`), and a corner 19 m
+/// ahead has its end wall in the scan, so the wall-ahead feedback runs too.
+#[divan::bench(args = [false, true])]
+fn waypoint_measurement_and_feedback(bencher: Bencher, heading_and_wall_ahead: bool) {
     // Wall along y = 0, waypoint 1 m from it, robot 2 m from it, a 1081-beam
     // scan of the wall; every cycle has a motion update, so feedback runs.
+    let mut waypoints = vec![Waypoint {
+        position: Point2::new(1000.0, 1.0),
+        constraint: Constraint::Wall { d: 1.0 },
+        wall_yaw: heading_and_wall_ahead.then_some(std::f64::consts::FRAC_PI_2),
+        corner_yaws: None,
+    }];
+    let mut params = EstimatorParams::default();
+    if heading_and_wall_ahead {
+        params.waypoint.heading_feedback = true;
+        waypoints.push(Waypoint {
+            position: Point2::new(1019.0, 1.0),
+            constraint: Constraint::Corner { d_x: 1.0, d_y: 1.0 },
+            wall_yaw: None,
+            corner_yaws: None,
+        });
+    }
     let wps = WaypointList {
         frame: "map".into(),
         switch_radius: 0.25,
-        waypoints: vec![Waypoint {
-            position: Point2::new(1000.0, 1.0),
-            constraint: Constraint::Wall { d: 1.0 },
-            wall_yaw: None,
-            corner_yaws: None,
-        }],
+        waypoints,
     };
     let mut est = Estimator::new(
-        EstimatorParams::default(),
+        params,
         None,
         wps,
         Pose2::new(998.0, 2.3, 0.0),
@@ -178,32 +192,50 @@ fn waypoint_measurement_and_feedback(bencher: Bencher) {
     let beams = 1081;
     let inc = 270f32.to_radians() / (beams - 1) as f32;
     let amin = -135f32.to_radians();
-    let ranges: Vec<f32> = (0..beams)
-        .map(|i| {
-            let a = amin + i as f32 * inc;
-            // Wall 2 m to the right (y = 0 with the robot at y = 2).
-            if a.sin() < -0.05 {
-                -2.0 / a.sin()
-            } else {
-                f32::INFINITY
-            }
+    // The scan at each stop along the wall, cast before timing (the end
+    // wall's distance changes with x).
+    let stops: Vec<f64> = (0..6).map(|k| 998.0 + 0.21 * k as f64).collect();
+    let casts: Vec<Vec<f32>> = stops
+        .iter()
+        .map(|&x| {
+            (0..beams)
+                .map(|i| {
+                    let a = amin + i as f32 * inc;
+                    // Wall 2 m to the right (y = 0 with the robot at y = 2),
+                    // and with the corner ahead its end wall at x = 1020.
+                    let side = if a.sin() < -0.05 {
+                        -2.0 / a.sin()
+                    } else {
+                        f32::INFINITY
+                    };
+                    let end = if heading_and_wall_ahead && a.cos() > 0.05 {
+                        (1020.0 - x) as f32 / a.cos()
+                    } else {
+                        f32::INFINITY
+                    };
+                    let r = side.min(end);
+                    if r > 30.0 { f32::INFINITY } else { r }
+                })
+                .collect()
         })
-        .map(|r| if r > 30.0 { f32::INFINITY } else { r })
         .collect();
     let mut t = 0u64;
-    let mut x = 998.0;
+    // Back and forth, one stop per cycle: 0 1 2 3 4 5 4 3 2 1 0 ...
+    let order: Vec<usize> = (0..stops.len()).chain((1..stops.len() - 1).rev()).collect();
+    let mut step = 0usize;
     est.on_odom(&OdomSample {
         stamp_ns: t,
-        pose: Pose2::new(x, 2.0, 0.0),
+        pose: Pose2::new(stops[0], 2.0, 0.0),
         ..OdomSample::default()
     });
     bencher.bench_local(|| {
         t += 250_000_000;
         // Keep the robot near the waypoint: drive back and forth.
-        x = if x > 999.0 { 998.0 } else { x + 0.21 };
+        step += 1;
+        let k = order[step % order.len()];
         est.on_odom(&OdomSample {
             stamp_ns: t,
-            pose: Pose2::new(x, 2.0, 0.0),
+            pose: Pose2::new(stops[k], 2.0, 0.0),
             ..OdomSample::default()
         });
         let s = Scan {
@@ -212,7 +244,7 @@ fn waypoint_measurement_and_feedback(bencher: Bencher) {
             angle_increment: inc,
             range_min: 0.1,
             range_max: 30.0,
-            ranges: ranges.clone(),
+            ranges: casts[k].clone(),
             ..Scan::default()
         };
         black_box(est.on_scan(&s))

@@ -1420,6 +1420,16 @@ impl Estimator {
             }
             Err(_) => return,
         };
+        // Only while it tells the filter something: once the spread along
+        // the wall's normal is within twice the measurement's, another
+        // application would only make the filter more sure of itself (and
+        // costs a progressive correction, ~0.8 ms at the defaults).
+        let n = m.constraints[0].line.normal;
+        let c = self.pose_cov_xy();
+        let spread = n.x * n.x * c[0][0] + 2.0 * n.x * n.y * c[0][1] + n.y * n.y * c[1][1];
+        if spread < (2.0 * self.params.waypoint.measurement_sigma).powi(2) {
+            return;
+        }
         let fb = self.feedback_at(&m, believed, corner.position, None);
         if active < self.states.len() {
             self.wp.shift(fb.shift);
