@@ -226,9 +226,7 @@ pub fn measure_with_heading<R: Rng + ?Sized>(
                 let n = line.normal;
                 // One constrained direction: the shift along the normal.
                 let r = n.dot(measured - w);
-                let var = n.x * n.x * gate_cov[0][0]
-                    + 2.0 * n.x * n.y * gate_cov[0][1]
-                    + n.y * n.y * gate_cov[1][1];
+                let var = variance_along(gate_cov, n);
                 if r * r > p.gate_sigmas * p.gate_sigmas * var {
                     continue;
                 }
@@ -236,10 +234,7 @@ pub fn measure_with_heading<R: Rng + ?Sized>(
                     measured,
                     foot,
                     constraints: vec![WallConstraint { line, d }],
-                    information: [
-                        [n.x * n.x / sigma2, n.x * n.y / sigma2],
-                        [n.x * n.y / sigma2, n.y * n.y / sigma2],
-                    ],
+                    information: wall_information(n, sigma2),
                 });
             }
             Err(NoMeasurement::Implausible)
@@ -322,8 +317,7 @@ pub fn measure_wall_ahead<R: Rng + ?Sized>(
     let (n, d) = end_wall(corner, d_x, d_y, to_robot).ok_or(NoMeasurement::Ambiguous)?;
     let t = n.perp();
     let pc = sanitize_cov(pose_cov);
-    let var_n = n.x * n.x * pc[0][0] + 2.0 * n.x * n.y * pc[0][1] + n.y * n.y * pc[1][1];
-    let band = p.search_margin + p.search_sigmas * var_n.max(0.0).sqrt();
+    let band = p.search_margin + p.search_sigmas * variance_along(pc, n).max(0.0).sqrt();
     let across = p.segment_radius + d_x.max(d_y);
     let foot = w - n.scale(d);
     let cand: Vec<Point2> = points
@@ -352,8 +346,7 @@ pub fn measure_wall_ahead<R: Rng + ?Sized>(
     // The waypoint is `d` from the fitted wall: its shift along the normal.
     let shift = nf.dot(line.point - w) + d;
     let floor2 = p.gate_floor * p.gate_floor + p.measurement_sigma * p.measurement_sigma;
-    let var = nf.x * nf.x * pc[0][0] + 2.0 * nf.x * nf.y * pc[0][1] + nf.y * nf.y * pc[1][1];
-    if shift * shift > p.gate_sigmas * p.gate_sigmas * (var + floor2) {
+    if shift * shift > p.gate_sigmas * p.gate_sigmas * (variance_along(pc, nf) + floor2) {
         return Err(NoMeasurement::Implausible);
     }
     let sigma2 = p.measurement_sigma * p.measurement_sigma;
@@ -361,11 +354,22 @@ pub fn measure_wall_ahead<R: Rng + ?Sized>(
         measured: w + nf.scale(shift),
         foot: w - nf.scale(nf.dot(w - line.point)),
         constraints: vec![WallConstraint { line, d }],
-        information: [
-            [nf.x * nf.x / sigma2, nf.x * nf.y / sigma2],
-            [nf.x * nf.y / sigma2, nf.y * nf.y / sigma2],
-        ],
+        information: wall_information(nf, sigma2),
     })
+}
+
+/// The variance of a 2-D covariance `c` along the unit direction `n`.
+pub fn variance_along(c: [[f64; 2]; 2], n: Point2) -> f64 {
+    n.x * n.x * c[0][0] + 2.0 * n.x * n.y * c[0][1] + n.y * n.y * c[1][1]
+}
+
+/// The information matrix of one wall constraint: rank one along its
+/// normal `n`, variance `sigma2`.
+fn wall_information(n: Point2, sigma2: f64) -> [[f64; 2]; 2] {
+    [
+        [n.x * n.x / sigma2, n.x * n.y / sigma2],
+        [n.x * n.y / sigma2, n.y * n.y / sigma2],
+    ]
 }
 
 /// The normal (from the wall to the waypoint) and distance of the corner's

@@ -1425,8 +1425,7 @@ impl Estimator {
         // application would only make the filter more sure of itself (and
         // costs a progressive correction, ~0.8 ms at the defaults).
         let n = m.constraints[0].line.normal;
-        let c = self.pose_cov_xy();
-        let spread = n.x * n.x * c[0][0] + 2.0 * n.x * n.y * c[0][1] + n.y * n.y * c[1][1];
+        let spread = constraint::variance_along(self.pose_cov_xy(), n);
         if spread < (2.0 * self.params.waypoint.measurement_sigma).powi(2) {
             return;
         }
