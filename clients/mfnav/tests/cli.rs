@@ -349,3 +349,64 @@ fn course_gen_writes_the_shipped_world() {
     assert!(String::from_utf8_lossy(&bad.stderr).contains("--features on"));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `mfnav course-gen --course oblique-loop`: the files load as a map and a
+/// waypoint list whose corners carry both walls' directions, the printed
+/// start pose is in free space, and another seed gives another world.
+#[test]
+fn course_gen_writes_an_oblique_loop_that_loads() {
+    let base = std::env::temp_dir().join(format!("mfnav-oblique-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&base);
+    let gen_world = |seed: &str| {
+        let dir = base.join(seed);
+        let out = Command::new(MFNAV)
+            .args(["course-gen", "--course", "oblique-loop", "--seed", seed])
+            .arg(&dir)
+            .output()
+            .expect("mfnav runs");
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        (dir, String::from_utf8_lossy(&out.stdout).to_string())
+    };
+    let (dir, printed) = gen_world("1");
+    let map = mfnav_world::load_map(dir.join("map.yaml")).unwrap();
+    let wps = mfnav_world::load_waypoints(dir.join("waypoints.yaml"), Some(&map)).unwrap();
+    let corners = wps
+        .waypoints
+        .iter()
+        .filter(|w| w.corner_yaws.is_some())
+        .count();
+    assert_eq!(
+        corners, 5,
+        "a corner waypoint at each of the five inner turns"
+    );
+    let start = printed
+        .split("start (")
+        .nth(1)
+        .and_then(|r| r.split(')').next())
+        .expect("the start pose is printed");
+    let xy: Vec<f64> = start
+        .split(',')
+        .take(2)
+        .map(|v| v.trim().parse().unwrap())
+        .collect();
+    assert!(
+        map.is_free(mfnav_geom::Point2::new(xy[0], xy[1])),
+        "{start}"
+    );
+    let (other, _) = gen_world("2");
+    assert_ne!(
+        std::fs::read(dir.join("waypoints.yaml")).unwrap(),
+        std::fs::read(other.join("waypoints.yaml")).unwrap()
+    );
+    let bad = Command::new(MFNAV)
+        .args(["course-gen", "--course", "oblique-loop", "--features", "on"])
+        .arg(base.join("bad"))
+        .output()
+        .unwrap();
+    assert!(!bad.status.success());
+    let _ = std::fs::remove_dir_all(&base);
+}
