@@ -534,8 +534,8 @@ pub struct WaypointParams {
     /// along the corridor, which side walls never do; metres, 0 turns it
     /// off. Default 100.0, beyond any indoor LIDAR: the sensor's own range
     /// decides (a wall it does not see gives no measurement). On the
-    /// paper's course (UTM-30LX, 30 m) it takes feedback ON from 0.15 to
-    /// 0.08 m average, waypoint 6 from 0.81 to 0.02 m.
+    /// paper's course (UTM-30LX, 30 m) it takes feedback ON from 0.154 to
+    /// 0.075 m average, waypoint 6 from 0.81 to 0.02 m.
     pub wall_ahead_range: f64,
     /// No measurement while the believed robot is farther than this from the
     /// waypoint, metres. Default 6.0.
