@@ -282,9 +282,9 @@ pub fn measure_with_heading<R: Rng + ?Sized>(
     }
 }
 
-/// The wall ahead: the end wall of a corner waypoint seen from far down the
-/// corridor that leads to it (beyond `max_robot_distance`, up to
-/// `wall_ahead_range`). It fixes the position *along* the corridor, which
+/// The wall ahead: the end wall of a corner waypoint seen from down the
+/// corridor that leads to it (up to `wall_ahead_range`; the estimator asks
+/// for it while the corner is not yet measured as a corner). It fixes the position *along* the corridor, which
 /// the side walls of the waypoints before it do not: a single constraint,
 /// `d` from the wall whose normal faces the robot (of the corner's two: by
 /// `corner_yaws`, else the map axis the robot is farther along). Points are
@@ -425,9 +425,17 @@ fn pair_corner_walls(
         Point2::new(yy.cos(), yy.sin()),
     );
     let designed = angle(ex, ey);
-    // (relative angle error, rotation from the file's normals, pair)
+    // (relative angle error, rotation from the file's normals, pair). Both
+    // walls must also face the way the file says (the inside corner's pair,
+    // normals reversed, meets at the same angle): a pair that does not is
+    // never taken.
     let score = |lx: LineFit, ly: LineFit| {
-        let rel = mfnav_geom::normalize_angle(angle(lx.normal, ly.normal) - designed).abs();
+        let facing = lx.normal.dot(ex) > 0.0 && ly.normal.dot(ey) > 0.0;
+        let rel = if facing {
+            mfnav_geom::normalize_angle(angle(lx.normal, ly.normal) - designed).abs()
+        } else {
+            f64::INFINITY
+        };
         (rel, angle(ex, lx.normal).abs(), (lx, ly))
     };
     let (s1, s2) = (score(a, b), score(b, a));

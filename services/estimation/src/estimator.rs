@@ -276,7 +276,8 @@ pub struct Counters {
     pub heading_applied: u64,
     /// Heading measurements rejected by the heading gate.
     pub heading_rejected: u64,
-    /// Feedbacks from the end wall of the corner ahead (`wall_ahead_range`).
+    /// Feedbacks from the end wall of the corner ahead (`wall_ahead_range`);
+    /// not included in `feedback_applied`.
     pub wall_ahead_applied: u64,
     /// End walls ahead that the angle or plausibility gate rejected.
     pub wall_ahead_rejected: u64,
@@ -1372,7 +1373,8 @@ impl Estimator {
 
     /// Step 5b: the end wall of the next corner waypoint (the active one
     /// when it is too far for its own measurement, or the one after an
-    /// active wall waypoint) as a single constraint on the pose.
+    /// active wall waypoint, at any distance) as a single constraint on the
+    /// pose. Counted in `wall_ahead_applied`, not in `feedback_applied`.
     fn wall_ahead(
         &mut self,
         scan: &ScanView<'_>,

@@ -527,10 +527,10 @@ pub struct WaypointParams {
     /// 1.86 m at 0.35 / 0.5 / 0.8; Intel 11.33 m without, 10.76 / 10.37 /
     /// 10.69 m; the oblique worlds' robots stop failing at corners.
     pub wall_angle_gate: f64,
-    /// The wall ahead (issue item "a wall ahead"): while the robot is
-    /// farther than `max_robot_distance` from the next corner waypoint (the
-    /// active one, or the one after an active wall waypoint), the corner's
-    /// end wall is measured up to this distance and fixes the position
+    /// The wall ahead (issue item "a wall ahead"): the end wall of the next
+    /// corner waypoint (the active one while it is farther than
+    /// `max_robot_distance`, or the one after an active wall waypoint, at
+    /// any distance) is measured up to this distance and fixes the position
     /// along the corridor, which side walls never do; metres, 0 turns it
     /// off. Default 100.0, beyond any indoor LIDAR: the sensor's own range
     /// decides (a wall it does not see gives no measurement). On the

@@ -306,8 +306,8 @@ fn segment_distance(a: Point2, b: Point2, q: Point2) -> f64 {
     q.distance(a + ab.scale(t))
 }
 
-/// Single-wall waypoints along every corridor, and an unconstrained one at
-/// a turn where the straight path would cut its inside corner.
+/// Single-wall waypoints along every corridor, and a corner waypoint at
+/// every turn after the first corridor.
 fn place_waypoints(
     p: &ObliqueParams,
     loop_: &Loop,

@@ -227,7 +227,17 @@ impl TryFrom<EntryFields> for EntryYaml {
                 ));
             }
             (Some(YawSpecValue::One(y)), _) => (Some(y), None),
-            (Some(YawSpecValue::Two(y)), Some(Constraint::Corner { .. })) => (None, Some(y)),
+            (Some(YawSpecValue::Two([a, b])), Some(Constraint::Corner { .. })) => {
+                // Parallel (or opposite) normals make no corner: its point
+                // could not be solved for.
+                if (a - b).sin().abs() < 0.2 {
+                    return Err(format!(
+                        "field `wall_yaw`: a corner's two walls must meet at an angle, \
+                         the normals {a} and {b} are (nearly) parallel"
+                    ));
+                }
+                (None, Some([a, b]))
+            }
             (Some(YawSpecValue::Two(_)), _) => {
                 return Err("field `wall_yaw`: two normals belong to a corner \
                             (`d: [d_x, d_y]`), this waypoint has one wall or none"
@@ -680,6 +690,11 @@ mod tests {
             ),
             (
                 "waypoints:\n  - {x: 1, y: 2, d: 1.0, wall_yaw: .inf}\n",
+                2,
+                "wall_yaw",
+            ),
+            (
+                "waypoints:\n  - {x: 1, y: 2, d: [1.0, 1.0], wall_yaw: [0.5, 3.64]}\n",
                 2,
                 "wall_yaw",
             ),
