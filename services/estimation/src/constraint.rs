@@ -197,8 +197,7 @@ pub fn measure_with_heading<R: Rng + ?Sized>(
     if cand.is_empty() {
         return Err(NoMeasurement::NoWallNear);
     }
-    let floor2 = p.gate_floor * p.gate_floor + p.measurement_sigma * p.measurement_sigma;
-    let gate_cov = [[pc[0][0] + floor2, pc[0][1]], [pc[1][0], pc[1][1] + floor2]];
+    let gate_cov = gate_cov(pc, p);
     let sigma2 = p.measurement_sigma * p.measurement_sigma;
     match waypoint.constraint {
         Constraint::Wall { d } => {
@@ -345,8 +344,7 @@ pub fn measure_wall_ahead<R: Rng + ?Sized>(
     let nf = line.normal;
     // The waypoint is `d` from the fitted wall: its shift along the normal.
     let shift = nf.dot(line.point - w) + d;
-    let floor2 = p.gate_floor * p.gate_floor + p.measurement_sigma * p.measurement_sigma;
-    if shift * shift > p.gate_sigmas * p.gate_sigmas * (variance_along(pc, nf) + floor2) {
+    if shift * shift > p.gate_sigmas * p.gate_sigmas * variance_along(gate_cov(pc, p), nf) {
         return Err(NoMeasurement::Implausible);
     }
     let sigma2 = p.measurement_sigma * p.measurement_sigma;
@@ -521,6 +519,13 @@ fn candidate_lines<R: Rng + ?Sized>(
         }
     }
     (lines, first_err)
+}
+
+/// The covariance the plausibility gates test a shift against: the pose's
+/// plus `gate_floor^2 + measurement_sigma^2` on the diagonal.
+fn gate_cov(pc: [[f64; 2]; 2], p: &WaypointParams) -> [[f64; 2]; 2] {
+    let floor2 = p.gate_floor * p.gate_floor + p.measurement_sigma * p.measurement_sigma;
+    [[pc[0][0] + floor2, pc[0][1]], [pc[1][0], pc[1][1] + floor2]]
 }
 
 fn sanitize_cov(c: [[f64; 2]; 2]) -> [[f64; 2]; 2] {

@@ -730,6 +730,11 @@ impl Estimator {
         }
     }
 
+    /// Standard deviation of the pose filter's heading, radians.
+    fn heading_sd(&self) -> f64 {
+        self.pose.covariance()[2][2].max(0.0).sqrt()
+    }
+
     fn pose_cov_xy(&self) -> [[f64; 2]; 2] {
         let c = self.pose.covariance();
         [[c[0][0], c[0][1]], [c[1][0], c[1][1]]]
@@ -1109,9 +1114,7 @@ impl Estimator {
             && let Ok(m) = &measurement
         {
             let fb = self.feedback(m, believed);
-            self.wp.shift(fb.shift);
-            let cov = self.pose_cov_xy();
-            self.wp.follow_pose_spread(cov);
+            self.carry_pose_shift(fb.shift);
             rep.feedback = Some(fb);
             rep.resampled = true;
             self.counters.feedback_applied += 1;
@@ -1218,7 +1221,7 @@ impl Estimator {
                     &wp,
                     believed.position(),
                     self.pose_cov_xy(),
-                    self.pose.covariance()[2][2].max(0.0).sqrt(),
+                    self.heading_sd(),
                     &self.params.waypoint,
                     &mut self.ransac_rng,
                 )
@@ -1371,6 +1374,15 @@ impl Estimator {
         }
     }
 
+    /// After a feedback moved the pose filter by `shift`: the active
+    /// waypoint's particles (believed frame) move with it and take the
+    /// narrowed pose spread (the paper's feedback the other way).
+    fn carry_pose_shift(&mut self, shift: Point2) {
+        self.wp.shift(shift);
+        let cov = self.pose_cov_xy();
+        self.wp.follow_pose_spread(cov);
+    }
+
     /// Step 5b: the end wall of the next corner waypoint (the active one
     /// when it is too far for its own measurement, or the one after an
     /// active wall waypoint, at any distance) as a single constraint on the
@@ -1405,13 +1417,12 @@ impl Estimator {
             return;
         }
         let pts = scan.points_in_frame(believed);
-        let heading_sd = self.pose.covariance()[2][2].max(0.0).sqrt();
         let m = match constraint::measure_wall_ahead(
             &pts,
             &corner,
             believed.position(),
             self.pose_cov_xy(),
-            heading_sd,
+            self.heading_sd(),
             &self.params.waypoint,
             &mut self.ransac_rng,
         ) {
@@ -1433,9 +1444,7 @@ impl Estimator {
         }
         let fb = self.feedback_at(&m, believed, corner.position, None);
         if active < self.states.len() {
-            self.wp.shift(fb.shift);
-            let cov = self.pose_cov_xy();
-            self.wp.follow_pose_spread(cov);
+            self.carry_pose_shift(fb.shift);
         }
         rep.resampled = true;
         self.counters.wall_ahead_applied += 1;

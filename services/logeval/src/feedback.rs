@@ -7,7 +7,8 @@ use crate::report::*;
 use crate::source::RawLog;
 use crate::truth::CorrectedPose;
 use crate::waypoints::{
-    WaypointError, WaypointGenParams, courses, generate_waypoints, run_with_waypoints,
+    PlacedWaypoint, WaypointError, WaypointGenParams, courses, generate_waypoints,
+    run_with_waypoints,
 };
 
 /// Runs the feedback ON/OFF comparison in dead-reckoning mode: waypoints
@@ -24,6 +25,19 @@ pub fn feedback_comparison(
     seeds: usize,
 ) -> anyhow::Result<FeedbackComparison> {
     let placed = generate_waypoints(map, corrected, gen_params);
+    feedback_comparison_of(raw, corrected, placed, base, per_course, seeds)
+}
+
+/// [`feedback_comparison`] on waypoints already placed (by
+/// [`generate_waypoints`]).
+pub fn feedback_comparison_of(
+    raw: &RawLog,
+    corrected: &[CorrectedPose],
+    placed: Vec<PlacedWaypoint>,
+    base: &EstimatorParams,
+    per_course: usize,
+    seeds: usize,
+) -> anyhow::Result<FeedbackComparison> {
     let courses = courses(&placed, per_course);
     if courses.is_empty() {
         bail!(

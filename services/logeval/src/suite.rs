@@ -305,16 +305,9 @@ fn building_feedback(
         );
         return Ok(None);
     }
-    let cmp = crate::feedback::feedback_comparison(
-        &d.log,
-        &truth,
-        &b.map,
-        params,
-        &gen_params,
-        PER_COURSE,
-        seeds,
-    )
-    .with_context(|| format!("the feedback comparison in {}", b.name))?;
+    let cmp =
+        crate::feedback::feedback_comparison_of(&d.log, &truth, placed, params, PER_COURSE, seeds)
+            .with_context(|| format!("the feedback comparison in {}", b.name))?;
     Ok(Some((cmp.off_pose_avg.0, cmp.on_pose_avg.0)))
 }
 

@@ -27,7 +27,7 @@
 use crate::course::{Course, CourseError, SplitMix, rasterize_free};
 use mfnav_geom::{Point2, Pose2};
 use mfnav_world::{Constraint, DEFAULT_SWITCH_RADIUS, Waypoint, WaypointList};
-use std::f64::consts::{PI, TAU};
+use std::f64::consts::TAU;
 
 /// How an oblique loop is built. Lengths in metres, angles in degrees.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -79,14 +79,9 @@ impl Default for ObliqueParams {
 pub fn oblique_loop_course(p: ObliqueParams) -> Result<Course, CourseError> {
     check(&p)?;
     let mut rng = SplitMix(p.seed ^ 0x6f62_6c69_7175_6521);
-    let half = 0.5 * p.corridor_width;
     let (loop_, walls, waypoints, start) = (0..10_000)
         .find_map(|_| {
-            let loop_ = try_loop(&p, &mut rng)?;
-            let walls = Walls {
-                outer: offset_polygon(&loop_.centre, &loop_.headings, half),
-                inner: offset_polygon(&loop_.centre, &loop_.headings, -half),
-            };
+            let (loop_, walls) = try_loop(&p, &mut rng)?;
             let waypoints = place_waypoints(&p, &loop_, &walls, &mut rng);
             // On the centre line, 1.5 m before the first waypoint.
             let u0 = heading_vec(loop_.headings[0]);
@@ -183,9 +178,10 @@ fn heading_vec(yaw: f64) -> Point2 {
     Point2::new(yaw.cos(), yaw.sin())
 }
 
-/// One random draw of turns and lengths; `None` when it does not close
-/// within the length range or leaves a corridor too short for its walls.
-fn try_loop(p: &ObliqueParams, rng: &mut SplitMix) -> Option<Loop> {
+/// One random draw of turns and lengths, with its walls; `None` when it
+/// does not close within the length range or leaves a corridor too short
+/// for its walls.
+fn try_loop(p: &ObliqueParams, rng: &mut SplitMix) -> Option<(Loop, Walls)> {
     let n = p.corners;
     let turns = turns_summing_to_full(p, rng)?;
     let rotation = rng.uniform([0.0, TAU]);
@@ -221,14 +217,18 @@ fn try_loop(p: &ObliqueParams, rng: &mut SplitMix) -> Option<Loop> {
         centre.push(at);
         at = at + heading_vec(*h).scale(*l);
     }
+    let half = 0.5 * p.corridor_width;
+    let walls = Walls {
+        outer: offset_polygon(&centre, &headings, half),
+        inner: offset_polygon(&centre, &headings, -half),
+    };
     // The inner wall of every corridor must keep room for the waypoints.
-    let inner = offset_polygon(&centre, &headings, -0.5 * p.corridor_width);
     let room = 2.0 * p.corner_clearance + p.waypoint_spacing;
     let fits = (0..n).all(|i| {
-        let e = inner[(i + 1) % n] - inner[i];
+        let e = walls.inner[(i + 1) % n] - walls.inner[i];
         e.dot(heading_vec(headings[i])) >= room
     });
-    fits.then_some(Loop { centre, headings })
+    fits.then_some((Loop { centre, headings }, walls))
 }
 
 /// `corners` left turns within `turn_deg` summing to 360 degrees, radians.
@@ -394,15 +394,16 @@ fn path_clearance(walls: &Walls, a: Point2, b: Point2) -> f64 {
         .fold(f64::INFINITY, f64::min)
 }
 
-/// Smallest difference between two directions, radians in `[0, pi]`.
-pub fn direction_gap(a: f64, b: f64) -> f64 {
-    let d = (a - b).rem_euclid(TAU);
-    d.min(TAU - d).min(PI)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::f64::consts::PI;
+
+    /// Smallest difference between two directions, radians in `[0, pi]`.
+    fn direction_gap(a: f64, b: f64) -> f64 {
+        let d = (a - b).rem_euclid(TAU);
+        d.min(TAU - d).min(PI)
+    }
     use mfnav_world::Cell;
 
     fn nearest_occupied(
