@@ -8,6 +8,7 @@
 //! - `mfnav experiment`: the paper's experiment, in-process, many trials.
 //! - `mfnav bench`: latency of the transports and of the pipeline.
 //! - `mfnav record` / `mfnav replay`: MCAP recordings of the topics.
+//! - `mfnav view`: a live Foxglove view (WebSocket) of a running stack.
 //! - `mfnav map build` / `mfnav eval-log`: real robot logs.
 //! - `mfnav faults`: the fault campaign.
 
@@ -54,6 +55,8 @@ enum Command {
     Record(mfnav_recorder::RecordArgs),
     /// Play an MCAP recording back into the topics.
     Replay(mfnav_recorder::ReplayArgs),
+    /// Serve a live view of a stack to Foxglove (WebSocket protocol).
+    View(mfnav_view::ViewArgs),
     /// Write a generated corridor world (the paper's course, the test loop).
     CourseGen(course_gen::CourseGenArgs),
     /// Maps from robot logs.
@@ -144,6 +147,7 @@ fn main() -> anyhow::Result<std::process::ExitCode> {
         Command::Replay(args) => {
             mfnav_recorder::replay(args).map(|()| std::process::ExitCode::SUCCESS)
         }
+        Command::View(args) => mfnav_view::view(args).map(|()| std::process::ExitCode::SUCCESS),
         Command::CourseGen(args) => course_gen::run(args).map(|()| std::process::ExitCode::SUCCESS),
         Command::Map {
             command: MapCommand::Build(args),
