@@ -6,7 +6,7 @@ use iceoryx2::port::listener::Listener;
 use iceoryx2::prelude::ipc;
 use ipc_types::*;
 use mfnav_plumbing::{Control, LoopEvent, Stack, Subscriber, WaitLoop};
-use serde_json::Value;
+use mfnav_scene::{ComposeOptions, Composer, SceneMessage};
 use std::collections::BTreeMap;
 use std::io::BufWriter;
 use std::path::PathBuf;
@@ -37,6 +37,79 @@ pub struct RecordArgs {
     /// the file, samples per topic, their total, malformed samples dropped.
     #[arg(long, value_name = "PATH")]
     pub json: Option<PathBuf>,
+    /// The stack's map (ROS map_server YAML): written as a `foxglove.Grid`
+    /// on `/map` and attached (YAML and image) to the file.
+    #[arg(long)]
+    pub map: Option<PathBuf>,
+    /// The stack's waypoint file: attached, and the walls of the waypoints
+    /// drawn from it.
+    #[arg(long)]
+    pub waypoints: Option<PathBuf>,
+    /// The MCAP log time of a message: its own stamp (`stamp`, the default:
+    /// a simulated run plays back at simulated time) or the recorder's wall
+    /// clock at receipt (`wall`).
+    #[arg(long, value_enum, default_value_t = LogTime::Stamp)]
+    pub log_time: LogTime,
+    /// Chunk compression.
+    #[arg(long, value_enum, default_value_t = ChunkCompression::Zstd)]
+    pub compression: ChunkCompression,
+    /// At most this many particles per set on the viewer channels (0: all;
+    /// the raw channel always has every particle).
+    #[arg(long, default_value_t = 500)]
+    pub max_particles: usize,
+    /// `KEY=VALUE` written into the file's `mfnav` metadata record (seed,
+    /// descriptor, ...); repeatable.
+    #[arg(long = "meta", value_name = "KEY=VALUE", value_parser = parse_meta)]
+    pub meta: Vec<(String, String)>,
+}
+
+impl RecordArgs {
+    /// Records every topic of `namespace` into `output` with the defaults of
+    /// the command line, until SIGINT/SIGTERM.
+    pub fn new(output: impl Into<PathBuf>, namespace: &str) -> Self {
+        Self {
+            output: output.into(),
+            namespace: namespace.into(),
+            topics: Vec::new(),
+            duration_s: None,
+            idle_stop_s: None,
+            max_messages: None,
+            json: None,
+            map: None,
+            waypoints: None,
+            log_time: LogTime::Stamp,
+            compression: ChunkCompression::Zstd,
+            max_particles: 500,
+            meta: Vec::new(),
+        }
+    }
+}
+
+/// Which clock gives a message's MCAP log time.
+#[derive(clap::ValueEnum, Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum LogTime {
+    /// The message's stamp.
+    #[default]
+    Stamp,
+    /// The recorder's wall clock at receipt.
+    Wall,
+}
+
+/// Compression of the MCAP chunks.
+#[derive(clap::ValueEnum, Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ChunkCompression {
+    /// zstd at its default level.
+    #[default]
+    Zstd,
+    /// None.
+    None,
+}
+
+fn parse_meta(s: &str) -> Result<(String, String), String> {
+    match s.split_once('=') {
+        Some((k, v)) if !k.trim().is_empty() => Ok((k.trim().to_string(), v.to_string())),
+        _ => Err(format!("{s:?}: expected KEY=VALUE")),
+    }
 }
 
 /// What a recording holds.
@@ -55,37 +128,30 @@ struct Pending {
     topic: Topic,
     seq: u64,
     stamp_ns: u64,
-    /// Wall clock at receipt, nanoseconds since the Unix epoch (the MCAP log time).
+    /// Wall clock at receipt, nanoseconds since the Unix epoch.
     received_ns: u64,
     msg: Box<dyn Encodable + Send>,
 }
 
-type Render<M> = fn(&M, &Channels) -> Vec<(u16, Value)>;
-
-/// The channel ids of one topic (plus the shared `/tf`).
-#[derive(Clone, Copy)]
-struct Channels {
-    viewer: u16,
-    tf: u16,
-}
+/// How a topic's samples enter the scene (a [`Composer`] method).
+type Compose<M> = fn(&mut Composer, &M, &mut Vec<SceneMessage>);
 
 trait Encodable {
     fn raw(&self) -> &[u8];
-    fn viewer(&self) -> Vec<(u16, Value)>;
+    fn compose(&self, composer: &mut Composer, out: &mut Vec<SceneMessage>);
 }
 
 struct Held<M: Message> {
     m: Box<M>,
-    render: Render<M>,
-    channels: Channels,
+    compose: Compose<M>,
 }
 
 impl<M: Message> Encodable for Held<M> {
     fn raw(&self) -> &[u8] {
         raw_bytes(&*self.m)
     }
-    fn viewer(&self) -> Vec<(u16, Value)> {
-        (self.render)(&self.m, &self.channels)
+    fn compose(&self, composer: &mut Composer, out: &mut Vec<SceneMessage>) {
+        (self.compose)(composer, &self.m, out)
     }
 }
 
@@ -98,8 +164,7 @@ trait AnyTap {
 struct Tap<M: Message> {
     sub: Subscriber<M>,
     raw_channel: u16,
-    channels: Channels,
-    render: Render<M>,
+    compose: Compose<M>,
 }
 
 impl<M: Message + Send> AnyTap for Tap<M> {
@@ -119,8 +184,7 @@ impl<M: Message + Send> AnyTap for Tap<M> {
                 received_ns: wall_ns(),
                 msg: Box::new(Held::<M> {
                     m: copy,
-                    render: self.render,
-                    channels: self.channels,
+                    compose: self.compose,
                 }),
             });
         })?;
@@ -149,10 +213,6 @@ fn causal_rank(t: Topic) -> usize {
         .iter()
         .position(|c| *c == t)
         .unwrap_or(CAUSAL_ORDER.len())
-}
-
-struct Schemas {
-    raw: BTreeMap<&'static str, u16>,
 }
 
 fn wall_ns() -> u64 {
@@ -201,40 +261,52 @@ pub(crate) fn per_topic_text(counts: &BTreeMap<String, u64>) -> String {
 /// [`record`], returning what was written.
 pub fn record_with_summary(args: RecordArgs) -> anyhow::Result<RecordSummary> {
     let topics = crate::parse_topics(&args.topics)?;
+    // Inputs first: a bad map or waypoint file fails before the file exists.
+    let scene = SceneFiles::load(&args)?;
     let file = std::fs::File::create(&args.output)
         .with_context(|| format!("creating {}", args.output.display()))?;
+    let compression = match args.compression {
+        ChunkCompression::Zstd => Some(mcap::Compression::Zstd),
+        ChunkCompression::None => None,
+    };
     let mut writer = mcap::WriteOptions::new()
-        .compression(None)
+        .compression(compression)
         .profile("")
         .library(concat!("mfnav-recorder ", env!("CARGO_PKG_VERSION")))
         .create(BufWriter::new(file))
         .context("starting the MCAP file")?;
+    writer.write_metadata(&mcap::records::Metadata {
+        name: "mfnav".into(),
+        metadata: metadata_of(&args),
+    })?;
+    for (name, media_type, data) in &scene.attachments {
+        writer.attach(&mcap::Attachment {
+            log_time: 0,
+            create_time: wall_ns(),
+            name: name.clone(),
+            media_type: media_type.clone(),
+            data: std::borrow::Cow::Borrowed(data),
+        })?;
+    }
 
     let stack = Stack::open(&args.namespace, "mfnav-record")?;
-    let scan_schema = writer.add_schema(
-        "foxglove.LaserScan",
-        "jsonschema",
-        &foxglove_laser_scan_schema(),
-    )?;
-    let pif_schema = writer.add_schema(
-        "foxglove.PoseInFrame",
-        "jsonschema",
-        &foxglove_pose_in_frame_schema(),
-    )?;
-    let tf_schema = writer.add_schema(
-        "foxglove.FrameTransform",
-        "jsonschema",
-        &foxglove_frame_transform_schema(),
-    )?;
-    let tf = writer.add_channel(tf_schema, "/tf", "json", &BTreeMap::new())?;
-
-    let taps = open_taps(&stack, &mut writer, &topics, [scan_schema, pif_schema], tf)?;
+    let taps = open_taps(&stack, &mut writer, &topics)?;
+    let composer = Composer::new(
+        scene.map.as_ref(),
+        scene.hints,
+        ComposeOptions {
+            max_particles: args.max_particles,
+            ..Default::default()
+        },
+    );
     // The writer thread encodes and writes; the wait loop only copies out of
     // shared memory. Drain order is reversed causal order (taps are in it),
     // writing goes in causal order, so an output is never written before the
     // inputs that were sent before it.
     let (tx, rx) = std::sync::mpsc::channel::<Vec<Pending>>();
-    let writer_thread = std::thread::spawn(move || write_all(writer, rx));
+    let log_time = args.log_time;
+    let writer_thread =
+        std::thread::spawn(move || SceneWriter::new(writer, composer, log_time).write_all(rx));
     let pass = || -> anyhow::Result<Vec<Pending>> {
         let mut per_tap: Vec<Vec<Pending>> = Vec::with_capacity(taps.len());
         for tap in &taps {
@@ -310,21 +382,101 @@ pub fn record_with_summary(args: RecordArgs) -> anyhow::Result<RecordSummary> {
     Ok(summary)
 }
 
-/// Opens a tap (subscriber and MCAP channels) for every topic to record,
+/// The map and waypoints a recording draws and attaches.
+struct SceneFiles {
+    map: Option<mfnav_world::OccupancyGrid>,
+    hints: mfnav_scene::WallHints,
+    /// (name, media type, bytes).
+    attachments: Vec<(String, String, Vec<u8>)>,
+}
+
+impl SceneFiles {
+    fn load(args: &RecordArgs) -> anyhow::Result<Self> {
+        let mut attachments = Vec::new();
+        let mut attach = |path: &std::path::Path, media: &str| -> anyhow::Result<()> {
+            let data =
+                std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
+            attachments.push((path.display().to_string(), media.to_string(), data));
+            Ok(())
+        };
+        let map = match &args.map {
+            Some(p) => {
+                let map =
+                    mfnav_world::load_map(p).with_context(|| format!("map {}", p.display()))?;
+                attach(p, "application/yaml")?;
+                let image = mfnav_world::map_image_path(p)?;
+                let media = match image.extension().and_then(|e| e.to_str()) {
+                    Some("png") => "image/png",
+                    _ => "image/x-portable-graymap",
+                };
+                attach(&image, media)?;
+                Some(map)
+            }
+            None => None,
+        };
+        let hints = match &args.waypoints {
+            Some(p) => {
+                let list = mfnav_world::load_waypoints(p, map.as_ref())
+                    .with_context(|| format!("waypoints {}", p.display()))?;
+                attach(p, "application/yaml")?;
+                mfnav_scene::wall_hints(&list, map.as_ref())
+            }
+            None => Default::default(),
+        };
+        Ok(Self {
+            map,
+            hints,
+            attachments,
+        })
+    }
+}
+
+/// The `mfnav` metadata record: what made the file, and the user's `--meta`.
+fn metadata_of(args: &RecordArgs) -> BTreeMap<String, String> {
+    let mut m = BTreeMap::new();
+    m.insert(
+        "recorder".into(),
+        concat!("mfnav-recorder ", env!("CARGO_PKG_VERSION")).into(),
+    );
+    m.insert("namespace".into(), args.namespace.clone());
+    m.insert(
+        "log_time".into(),
+        match args.log_time {
+            LogTime::Stamp => "stamp",
+            LogTime::Wall => "wall",
+        }
+        .into(),
+    );
+    m.insert(
+        "wire_types".into(),
+        ipc_types::layout::describe_all()
+            .iter()
+            .map(|t| t.type_name)
+            .collect::<Vec<_>>()
+            .join(","),
+    );
+    m.insert("started_unix_ns".into(), wall_ns().to_string());
+    if let Some(p) = &args.map {
+        m.insert("map".into(), p.display().to_string());
+    }
+    if let Some(p) = &args.waypoints {
+        m.insert("waypoints".into(), p.display().to_string());
+    }
+    for (k, v) in &args.meta {
+        m.insert(k.clone(), v.clone());
+    }
+    m
+}
+
+/// Opens a tap (subscriber and raw MCAP channel) for every topic to record,
 /// in causal order reversed, so odometry (what a lockstep driver counts
 /// subscribers on) is opened last, once everything else is.
 fn open_taps(
     stack: &Stack,
     writer: &mut mcap::Writer<BufWriter<std::fs::File>>,
     topics: &[Topic],
-    [scan_schema, pif_schema]: [u16; 2],
-    tf: u16,
 ) -> anyhow::Result<Vec<Box<dyn AnyTap>>> {
-    let no_meta = BTreeMap::new();
-    let mut schemas = Schemas {
-        raw: BTreeMap::new(),
-    };
-    let writer = &mut *writer;
+    let mut raw_schemas = BTreeMap::new();
     let mut taps: Vec<Box<dyn AnyTap>> = Vec::new();
     for topic in CAUSAL_ORDER
         .iter()
@@ -332,103 +484,144 @@ fn open_taps(
         .copied()
         .filter(|t| topics.contains(t))
     {
+        let (w, s) = (&mut *writer, &mut raw_schemas);
         let tap: Box<dyn AnyTap> = match topic {
-            Topic::Scan => {
-                let viewer =
-                    writer.add_channel(scan_schema, &viewer_topic(topic), "json", &no_meta)?;
-                tap::<LaserScan>(stack, writer, &mut schemas, viewer, tf, |m, c| {
-                    vec![(c.viewer, scan_json(m))]
-                })?
-            }
-            Topic::Pose => {
-                let viewer =
-                    writer.add_channel(pif_schema, &viewer_topic(topic), "json", &no_meta)?;
-                tap::<PoseEstimate>(stack, writer, &mut schemas, viewer, tf, |m, c| {
-                    let s = m.header.stamp_ns;
-                    vec![
-                        (c.viewer, pose_in_frame_json(s, "map", &m.pose)),
-                        (c.tf, transform_json(s, "map", "base_link", &m.pose)),
-                    ]
-                })?
-            }
-            Topic::GroundTruth => {
-                let viewer =
-                    writer.add_channel(pif_schema, &viewer_topic(topic), "json", &no_meta)?;
-                tap::<GroundTruth>(stack, writer, &mut schemas, viewer, tf, |m, c| {
-                    let s = m.header.stamp_ns;
-                    vec![
-                        (c.viewer, pose_in_frame_json(s, "map", &m.pose)),
-                        (c.tf, transform_json(s, "map", "base_link_truth", &m.pose)),
-                    ]
-                })?
-            }
-            Topic::Odom => own::<Odometry>(stack, writer, &mut schemas, tf, "mfnav.Odometry")?,
-            Topic::Gnss => own::<GnssFix>(stack, writer, &mut schemas, tf, "mfnav.GnssFix")?,
-            Topic::Waypoints => {
-                own::<WaypointStates>(stack, writer, &mut schemas, tf, "mfnav.WaypointStates")?
-            }
-            Topic::Particles => {
-                own::<ParticleCloud>(stack, writer, &mut schemas, tf, "mfnav.ParticleCloud")?
-            }
-            Topic::CmdVel => {
-                own::<VelocityCommand>(stack, writer, &mut schemas, tf, "mfnav.VelocityCommand")?
-            }
-            Topic::NavStatus => {
-                own::<NavStatus>(stack, writer, &mut schemas, tf, "mfnav.NavStatus")?
-            }
+            Topic::Scan => tap::<LaserScan>(stack, w, s, Composer::scan)?,
+            Topic::Pose => tap::<PoseEstimate>(stack, w, s, Composer::pose)?,
+            Topic::GroundTruth => tap::<GroundTruth>(stack, w, s, Composer::ground_truth)?,
+            Topic::Odom => tap::<Odometry>(stack, w, s, Composer::odometry)?,
+            Topic::Gnss => tap::<GnssFix>(stack, w, s, Composer::gnss)?,
+            Topic::Waypoints => tap::<WaypointStates>(stack, w, s, Composer::waypoints)?,
+            Topic::Particles => tap::<ParticleCloud>(stack, w, s, Composer::particles)?,
+            Topic::CmdVel => tap::<VelocityCommand>(stack, w, s, Composer::velocity_command)?,
+            Topic::NavStatus => tap::<NavStatus>(stack, w, s, Composer::nav_status)?,
         };
         taps.push(tap);
     }
     Ok(taps)
 }
 
-/// The writer thread: encodes and writes every batch, in order, then
-/// finishes the file.
-fn write_all(
-    mut writer: mcap::Writer<BufWriter<std::fs::File>>,
-    rx: std::sync::mpsc::Receiver<Vec<Pending>>,
-) -> anyhow::Result<RecordSummary> {
-    let mut summary = RecordSummary::default();
-    let mut last_log_time = 0u64;
-    for batch in rx {
-        for p in batch {
-            let log_time = p.received_ns.max(last_log_time);
-            last_log_time = log_time;
-            let header = |channel_id| mcap::records::MessageHeader {
-                channel_id,
-                sequence: p.seq as u32,
-                log_time,
-                publish_time: p.stamp_ns,
-            };
-            writer.write_to_known_channel(&header(p.raw_channel), p.msg.raw())?;
-            for (ch, v) in p.msg.viewer() {
-                let json = serde_json::to_vec(&v).expect("JSON values serialise");
-                writer.write_to_known_channel(&header(ch), &json)?;
-            }
-            *summary
-                .per_topic
-                .entry(p.topic.as_str().to_string())
-                .or_default() += 1;
+/// The writer thread's state: the file, the scene, the viewer channels
+/// opened so far.
+struct SceneWriter {
+    writer: mcap::Writer<BufWriter<std::fs::File>>,
+    composer: Composer,
+    log_time: LogTime,
+    specs: BTreeMap<&'static str, mfnav_scene::ChannelSpec>,
+    channels: BTreeMap<&'static str, u16>,
+    last_wall_ns: u64,
+    map_written: bool,
+}
+
+impl SceneWriter {
+    fn new(
+        writer: mcap::Writer<BufWriter<std::fs::File>>,
+        composer: Composer,
+        log_time: LogTime,
+    ) -> Self {
+        Self {
+            writer,
+            composer,
+            log_time,
+            specs: mfnav_scene::channels()
+                .into_iter()
+                .map(|c| (c.topic, c))
+                .collect(),
+            channels: BTreeMap::new(),
+            last_wall_ns: 0,
+            map_written: false,
         }
     }
-    writer.finish().context("finishing the MCAP file")?;
-    Ok(summary)
+
+    /// The id of a viewer channel, added on its first message.
+    fn channel(&mut self, topic: &'static str) -> anyhow::Result<u16> {
+        if let Some(id) = self.channels.get(topic) {
+            return Ok(*id);
+        }
+        let spec = &self.specs[topic];
+        let schema =
+            self.writer
+                .add_schema(&spec.schema_name, &spec.schema_encoding, &spec.schema)?;
+        let id = self
+            .writer
+            .add_channel(schema, topic, spec.message_encoding, &BTreeMap::new())?;
+        self.channels.insert(topic, id);
+        Ok(id)
+    }
+
+    fn write_scene(&mut self, m: &SceneMessage, seq: u32, log_time: u64) -> anyhow::Result<()> {
+        let channel_id = self.channel(m.topic)?;
+        let header = mcap::records::MessageHeader {
+            channel_id,
+            sequence: seq,
+            log_time,
+            publish_time: m.stamp_ns,
+        };
+        self.writer.write_to_known_channel(&header, &m.data)?;
+        Ok(())
+    }
+
+    /// Encodes and writes every batch, in order, then finishes the file.
+    fn write_all(
+        mut self,
+        rx: std::sync::mpsc::Receiver<Vec<Pending>>,
+    ) -> anyhow::Result<RecordSummary> {
+        let mut summary = RecordSummary::default();
+        let mut scene = Vec::new();
+        for batch in rx {
+            for p in batch {
+                let log_time = match self.log_time {
+                    LogTime::Stamp => p.stamp_ns,
+                    LogTime::Wall => {
+                        // Wall clock of receipt, never going back.
+                        self.last_wall_ns = p.received_ns.max(self.last_wall_ns);
+                        self.last_wall_ns
+                    }
+                };
+                if !self.map_written {
+                    // The map at the first message: it is there from the start.
+                    self.map_written = true;
+                    if let Some(mut map) = self.composer.map_message(p.stamp_ns) {
+                        map.stamp_ns = p.stamp_ns;
+                        self.write_scene(&map, 0, log_time)?;
+                    }
+                }
+                let header = mcap::records::MessageHeader {
+                    channel_id: p.raw_channel,
+                    sequence: p.seq as u32,
+                    log_time,
+                    publish_time: p.stamp_ns,
+                };
+                self.writer.write_to_known_channel(&header, p.msg.raw())?;
+                p.msg.compose(&mut self.composer, &mut scene);
+                for m in scene.drain(..) {
+                    // A scene message's stamp is its source's, or (a path)
+                    // the newest pose's: the source's log time fits both.
+                    self.write_scene(&m, p.seq as u32, log_time)?;
+                }
+                *summary
+                    .per_topic
+                    .entry(p.topic.as_str().to_string())
+                    .or_default() += 1;
+            }
+        }
+        self.writer.finish().context("finishing the MCAP file")?;
+        Ok(summary)
+    }
 }
 
 fn tap<M: Message + Send>(
     stack: &Stack,
     writer: &mut mcap::Writer<BufWriter<std::fs::File>>,
-    schemas: &mut Schemas,
-    viewer: u16,
-    tf: u16,
-    render: Render<M>,
+    raw_schemas: &mut BTreeMap<&'static str, u16>,
+    compose: Compose<M>,
 ) -> anyhow::Result<Box<dyn AnyTap>> {
     let type_name = <M as Message>::type_name();
-    let raw_schema = match schemas.raw.get(type_name) {
+    let raw_schema = match raw_schemas.get(type_name) {
         Some(id) => *id,
         None => {
             let id = writer.add_schema(type_name, RAW_SCHEMA_ENCODING, &layout_of(type_name))?;
-            schemas.raw.insert(type_name, id);
+            raw_schemas.insert(type_name, id);
             id
         }
     };
@@ -440,56 +633,10 @@ fn tap<M: Message + Send>(
     Ok(Box::new(Tap::<M> {
         sub: stack.subscriber::<M>()?,
         raw_channel,
-        channels: Channels { viewer, tf },
-        render,
+        compose,
     }))
-}
-
-/// A tap whose viewer channel uses mfnav's own JSON schema, inferred from a
-/// sample with one element in every array.
-fn own<M: Message + Send + OwnSample>(
-    stack: &Stack,
-    writer: &mut mcap::Writer<BufWriter<std::fs::File>>,
-    schemas: &mut Schemas,
-    tf: u16,
-    title: &str,
-) -> anyhow::Result<Box<dyn AnyTap>> {
-    let sample = M::sample().own_json();
-    let schema = writer.add_schema(title, "jsonschema", &own_schema(title, &sample))?;
-    let viewer = writer.add_channel(schema, &viewer_topic(M::TOPIC), "json", &BTreeMap::new())?;
-    tap::<M>(stack, writer, schemas, viewer, tf, |m, c| {
-        vec![(c.viewer, M::own_json(m))]
-    })
-}
-
-/// A zeroed message with one element in each counted array, for schema inference.
-trait OwnSample: Sized {
-    fn sample() -> Box<Self>;
-    fn own_json(&self) -> Value;
 }
 
 fn zeroed<M: Message>() -> Box<M> {
     bytemuck::allocation::zeroed_box()
 }
-
-macro_rules! own_sample {
-    ($ty:ty, $render:ident $(, $count:ident)*) => {
-        impl OwnSample for $ty {
-            fn sample() -> Box<Self> {
-                #[allow(unused_mut)]
-                let mut m = zeroed::<$ty>();
-                $(m.$count = 1;)*
-                m
-            }
-            fn own_json(&self) -> Value {
-                $render(self)
-            }
-        }
-    };
-}
-own_sample!(Odometry, odom_json);
-own_sample!(GnssFix, gnss_json);
-own_sample!(WaypointStates, waypoints_json, count);
-own_sample!(ParticleCloud, particles_json, pose_count, waypoint_count);
-own_sample!(VelocityCommand, cmd_json);
-own_sample!(NavStatus, status_json);

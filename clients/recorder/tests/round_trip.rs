@@ -4,9 +4,11 @@
 mod common;
 
 use common::*;
+use foxglove::Decode;
 use ipc_types::{PoseEstimate, Topic, VelocityCommand, WaypointStates};
 use mfnav_plumbing::Stack;
-use mfnav_recorder::{RAW_ENCODING, RecordArgs, ReplayArgs, raw_topic, viewer_topic};
+use mfnav_recorder::{RAW_ENCODING, RecordArgs, ReplayArgs, raw_topic};
+use mfnav_scene::topics;
 use mfnav_testkit::{Child, unique_namespace};
 use std::collections::BTreeMap;
 use std::time::Duration;
@@ -53,13 +55,9 @@ fn replayed_scans_and_odometry_reproduce_the_recorded_poses_bit_for_bit() {
     wait_for_publisher::<WaypointStates>(&probe, Duration::from_secs(30));
     wait_for_publisher::<VelocityCommand>(&probe, Duration::from_secs(30));
     let rec_args = RecordArgs {
-        output: file.clone(),
-        namespace: ns.clone(),
-        topics: Vec::new(),
         duration_s: Some(120.0),
         idle_stop_s: Some(1.5),
-        max_messages: None,
-        json: None,
+        ..RecordArgs::new(file.clone(), &ns)
     };
     let recorder = std::thread::spawn(move || mfnav_recorder::record_with_summary(rec_args));
     // Odometry subscribers: the estimator and the recorder.
@@ -108,38 +106,38 @@ fn replayed_scans_and_odometry_reproduce_the_recorded_poses_bit_for_bit() {
             })
     };
     assert_eq!(
-        schema_of(&viewer_topic(Topic::Scan)),
-        Some(("foxglove.LaserScan".into(), "json".into()))
+        schema_of(topics::SCAN),
+        Some(("foxglove.LaserScan".into(), "protobuf".into()))
     );
     assert_eq!(
-        schema_of(&viewer_topic(Topic::Pose)),
-        Some(("foxglove.PoseInFrame".into(), "json".into()))
+        schema_of(topics::POSE),
+        Some(("foxglove.PoseInFrame".into(), "protobuf".into()))
     );
     assert_eq!(
-        schema_of(&viewer_topic(Topic::GroundTruth)),
-        Some(("foxglove.PoseInFrame".into(), "json".into()))
+        schema_of(topics::GROUND_TRUTH),
+        Some(("foxglove.PoseInFrame".into(), "protobuf".into()))
     );
     assert_eq!(
-        schema_of("/tf"),
-        Some(("foxglove.FrameTransform".into(), "json".into()))
+        schema_of(topics::TF),
+        Some(("foxglove.FrameTransforms".into(), "protobuf".into()))
     );
     assert_eq!(
-        schema_of(&viewer_topic(Topic::Odom)),
+        schema_of("/odom"),
         Some(("mfnav.Odometry".into(), "json".into()))
     );
     assert_eq!(
         schema_of(&raw_topic(Topic::Scan)).map(|s| s.0),
         Some("mfnav::LaserScan.v1".into())
     );
-    // A viewer message is valid JSON of the advertised shape.
-    let first_scan_json = mcap::MessageStream::new(&bytes)
+    // A viewer message decodes as its schema.
+    let first_scan = mcap::MessageStream::new(&bytes)
         .unwrap()
         .map(|m| m.unwrap())
-        .find(|m| m.channel.topic == "/scan")
+        .find(|m| m.channel.topic == topics::SCAN)
         .unwrap();
-    let v: serde_json::Value = serde_json::from_slice(&first_scan_json.data).unwrap();
-    assert_eq!(v["frame_id"], "laser");
-    assert_eq!(v["ranges"].as_array().unwrap().len(), 1081);
+    let scan = foxglove::messages::LaserScan::decode(&first_scan.data[..]).unwrap();
+    assert_eq!(scan.frame_id, "laser");
+    assert_eq!(scan.ranges.len(), 1081);
 
     // --- replay scan + odom into a fresh namespace with only an estimator
     let ns2 = unique_namespace("rec-replay");

@@ -68,13 +68,10 @@ fn replay_follows_the_recorded_timing_scaled_or_goes_as_fast_as_possible() {
     let stack = Stack::open(&ns, "test-source").unwrap();
     let odom = stack.publisher::<Odometry>().unwrap();
     let args = RecordArgs {
-        output: file.clone(),
-        namespace: ns.clone(),
         topics: vec!["odom".into()],
         duration_s: Some(30.0),
         idle_stop_s: Some(0.5),
-        max_messages: None,
-        json: None,
+        ..RecordArgs::new(file.clone(), &ns)
     };
     let recorder = std::thread::spawn(move || mfnav_recorder::record_with_summary(args));
     let end = Instant::now() + Duration::from_secs(10);

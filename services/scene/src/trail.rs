@@ -35,6 +35,8 @@ impl Trail {
         if !(p.x.is_finite() && p.y.is_finite() && p.yaw.is_finite()) {
             return false;
         }
+        // The trail is as recent as the last pose offered, kept or not.
+        self.stamp_ns = stamp_ns;
         if let Some(last) = self.poses.back()
             && (p.x - last.x).hypot(p.y - last.y) < self.min_step
         {
@@ -44,7 +46,6 @@ impl Trail {
             self.poses.pop_front();
         }
         self.poses.push_back(*p);
-        self.stamp_ns = stamp_ns;
         true
     }
 
@@ -59,7 +60,7 @@ impl Trail {
     }
 
     /// The trail as a `foxglove.PosesInFrame` in frame `map`, stamped with
-    /// its newest pose.
+    /// the last pose offered.
     pub fn to_poses(&self) -> PosesInFrame {
         PosesInFrame {
             timestamp: Some(timestamp(self.stamp_ns)),
@@ -98,9 +99,10 @@ mod tests {
         ));
         assert!(t.push(5, &at(0.3)));
         assert!(t.push(6, &at(0.5)));
+        assert!(!t.push(7, &at(0.52)));
         assert_eq!(t.len(), 3);
         let poses = t.to_poses();
         assert_eq!(poses.poses[0].position.unwrap().x, 0.1);
-        assert_eq!(poses.timestamp.unwrap().nsec(), 6);
+        assert_eq!(poses.timestamp.unwrap().nsec(), 7);
     }
 }

@@ -26,7 +26,7 @@ mod waypoint_io;
 mod waypoints;
 
 pub use grid::{Cell, GridTraversal, OccupancyGrid};
-pub use map_io::{MAX_MAP_CELLS, MapError, load_map, map_from_parts, save_map};
+pub use map_io::{MAX_MAP_CELLS, MapError, load_map, map_from_parts, map_image_path, save_map};
 pub use waypoint_io::{
     INFER_SEARCH_RADIUS, WaypointError, duplicate_waypoints, infer_constraint, load_waypoints,
     parse_waypoints, save_waypoints_yaml, waypoints_yaml_string,

@@ -170,6 +170,17 @@ pub fn load_map(yaml_path: impl AsRef<Path>) -> Result<OccupancyGrid, MapError> 
     grid_from_bytes(&meta, &bytes)
 }
 
+/// The image file a map_server YAML file names, resolved as [`load_map`]
+/// resolves it (relative to the YAML file's directory).
+pub fn map_image_path(yaml_path: impl AsRef<Path>) -> Result<PathBuf, MapError> {
+    let path = yaml_path.as_ref();
+    let text = std::fs::read_to_string(path).map_err(|source| MapError::Io {
+        path: path.to_owned(),
+        source,
+    })?;
+    Ok(parse_meta(&text, path)?.image)
+}
+
 /// A map from the text of its YAML file and the bytes of its image, without
 /// touching the file system (`yaml_path` names the YAML in errors and places
 /// the image, which must be what `image` names).
