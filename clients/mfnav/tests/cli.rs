@@ -212,6 +212,7 @@ fn flags_spell_units_and_outputs_one_way() {
         &["bench"],
         &["record"],
         &["replay"],
+        &["view"],
         &["eval-log"],
         &["eval-suite"],
         &["faults"],

@@ -146,7 +146,13 @@ fn assert_well_formed(report: &Value) {
 #[test]
 fn the_paper_course_runs_to_the_end_as_processes_and_leaves_nothing_behind() {
     let ns = unique_namespace("fmt");
-    let (code, report, stderr) = up(&repo().join("deploy/fmt-course.toml"), &ns, &[]);
+    // With the live view (any free port) beside it: it must neither slow
+    // the lockstep run nor outlive it.
+    let (code, report, stderr) = up(
+        &repo().join("deploy/fmt-course.toml"),
+        &ns,
+        &["--view", "0"],
+    );
     assert_eq!(code, 0, "mfnav up failed: {report}\n{stderr}");
     assert_eq!(report["finished"], true, "{report}");
     assert_eq!(report["reason"], "finished");

@@ -52,6 +52,28 @@ pub struct ViewArgs {
     /// Stop after this many seconds (default: until SIGINT/SIGTERM).
     #[arg(long)]
     pub duration_s: Option<f64>,
+    /// Only load the map and waypoint files, then exit (what `mfnav up
+    /// --check` runs).
+    #[arg(long)]
+    pub check: bool,
+}
+
+/// `mfnav-view` as a process of a stack (`mfnav up --view` runs it through
+/// `mfnav run-process mfnav-view ...`): its arguments are [`ViewArgs`].
+pub fn run_from<I, T>(args: I) -> anyhow::Result<std::process::ExitCode>
+where
+    I: IntoIterator<Item = T>,
+    T: Into<std::ffi::OsString> + Clone,
+{
+    #[derive(clap::Parser)]
+    #[command(name = "mfnav-view")]
+    struct Cli {
+        #[command(flatten)]
+        view: ViewArgs,
+    }
+    use clap::Parser as _;
+    mfnav_plumbing::init_logging();
+    view(Cli::parse_from(args).view).map(|()| std::process::ExitCode::SUCCESS)
 }
 
 /// What the server's listener hands to the loop: a new viewer subscribed to
@@ -127,6 +149,9 @@ pub fn view(args: ViewArgs) -> anyhow::Result<()> {
         max_particles: args.max_particles,
         ..Default::default()
     };
+    if args.check {
+        return Ok(());
+    }
     let mut composer = Composer::new(map.as_ref(), hints, opts);
 
     let stack = Stack::open(&args.namespace, "mfnav-view")?;

@@ -47,6 +47,10 @@ pub struct UpArgs {
     /// arguments, maps and waypoints) and exit.
     #[arg(long)]
     check: bool,
+    /// Also serve a live Foxglove view of the stack (`mfnav view`) on this
+    /// port (default 8765), with the descriptor's map and waypoints.
+    #[arg(long, value_name = "PORT", num_args = 0..=1, default_missing_value = "8765")]
+    view: Option<u16>,
 }
 
 impl UpArgs {
@@ -108,7 +112,39 @@ fn find_descriptor(given: Option<PathBuf>) -> anyhow::Result<PathBuf> {
 pub const RUN_PROCESS: &str = "run-process";
 
 /// The processes `mfnav` carries: those of the default descriptor.
-pub const BUILTIN_PROCESSES: &[&str] = &["mfnav-estimator", "mfnav-navigator", "mfnav-sim-driver"];
+pub const BUILTIN_PROCESSES: &[&str] = &[
+    "mfnav-estimator",
+    "mfnav-navigator",
+    "mfnav-sim-driver",
+    VIEW_PROCESS,
+];
+
+/// The live view, as a process of a stack (`mfnav up --view`).
+const VIEW_PROCESS: &str = "mfnav-view";
+
+/// The process `mfnav up --view` adds: `mfnav view` on `port`, with the
+/// world's map and waypoints; restarted if it fails, never ending the run.
+fn view_process(port: u16, with_world: bool) -> descriptor::ProcessSpec {
+    let mut args = vec!["--port".to_string(), port.to_string()];
+    if with_world {
+        args.extend(["--map", "{map}", "--waypoints", "{waypoints}"].map(String::from));
+    }
+    descriptor::ProcessSpec {
+        name: "view".into(),
+        binary: VIEW_PROCESS.into(),
+        args,
+        config: None,
+        cpus: Vec::new(),
+        restart: descriptor::Restart {
+            policy: descriptor::RestartPolicy::OnFailure,
+            ..Default::default()
+        },
+        publishes: Vec::new(),
+        subscribes: Vec::new(),
+        ends_run: false,
+        wake: Default::default(),
+    }
+}
 
 /// Runs built-in process `name` with `args` (its own arguments, without
 /// the program name).
@@ -118,6 +154,7 @@ pub fn run_builtin(name: &str, args: Vec<std::ffi::OsString>) -> anyhow::Result<
         "mfnav-estimator" => mfnav_estimator::run_from(argv),
         "mfnav-navigator" => mfnav_navigator::run_from(argv),
         "mfnav-sim-driver" => mfnav_drivers::sim_driver::run_from(argv),
+        VIEW_PROCESS => mfnav_view::run_from(argv),
         other => anyhow::bail!(
             "{other}: not a process mfnav carries ({})",
             BUILTIN_PROCESSES.join(", ")
@@ -145,6 +182,9 @@ impl Plan {
         }
         if let Some(ns) = &args.namespace {
             d.namespace = ns.clone();
+        }
+        if let Some(port) = args.view {
+            d.processes.push(view_process(port, d.world.is_some()));
         }
         let exe = std::env::current_exe()?;
         let programs = descriptor::Programs {
