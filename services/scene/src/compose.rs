@@ -443,3 +443,108 @@ impl Composer {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use foxglove::Decode;
+
+    fn zeroed<M: ipc_types::Message>() -> Box<M> {
+        bytemuck::allocation::zeroed_box()
+    }
+
+    fn topics_of(out: &[SceneMessage]) -> Vec<&'static str> {
+        out.iter().map(|m| m.topic).collect()
+    }
+
+    #[test]
+    fn every_composed_topic_has_a_channel_and_decodes() {
+        let specs: Vec<_> = channels().into_iter().map(|c| c.topic).collect();
+        let mut c = Composer::new(None, WallHints::default(), ComposeOptions::default());
+        let mut out = Vec::new();
+        let mut scan = zeroed::<LaserScan>();
+        scan.beam_count = 3;
+        scan.mount.x = 0.45;
+        c.scan(&scan, &mut out);
+        c.odometry(&zeroed::<Odometry>(), &mut out);
+        c.pose(&zeroed::<PoseEstimate>(), &mut out);
+        c.ground_truth(&zeroed::<GroundTruth>(), &mut out);
+        c.particles(&zeroed::<ParticleCloud>(), &mut out);
+        c.waypoints(&zeroed::<WaypointStates>(), &mut out);
+        c.gnss(&zeroed::<GnssFix>(), &mut out);
+        c.velocity_command(&zeroed::<VelocityCommand>(), &mut out);
+        c.nav_status(&zeroed::<NavStatus>(), &mut out);
+        for m in &out {
+            assert!(specs.contains(&m.topic), "{} has no channel", m.topic);
+        }
+        // The static transform came with the first scan, and only then.
+        assert_eq!(topics_of(&out[..2]), [topics::TF_STATIC, topics::SCAN]);
+        let tf = FrameTransforms::decode(&out[0].data[..]).unwrap();
+        assert_eq!(tf.transforms[0].child_frame_id, frames::LASER);
+        assert_eq!(tf.transforms[0].translation.unwrap().x, 0.45);
+        let mut again = Vec::new();
+        c.scan(&scan, &mut again);
+        assert_eq!(topics_of(&again), [topics::SCAN]);
+        assert!(c.map_message(0).is_none(), "no map given");
+    }
+
+    #[test]
+    fn map_to_odom_uses_the_odometry_the_pose_was_computed_from() {
+        let mut c = Composer::new(None, WallHints::default(), ComposeOptions::default());
+        let mut out = Vec::new();
+        for seq in 0..3u64 {
+            let mut o = zeroed::<Odometry>();
+            o.header.seq = seq;
+            o.pose.x = seq as f64;
+            c.odometry(&o, &mut out);
+        }
+        let mut p = zeroed::<PoseEstimate>();
+        p.odom_seq = 1;
+        p.pose.x = 1.5;
+        out.clear();
+        c.pose(&p, &mut out);
+        let tf = out.iter().find(|m| m.topic == topics::TF).unwrap();
+        let tf = FrameTransforms::decode(&tf.data[..]).unwrap();
+        assert_eq!(tf.transforms.len(), 1);
+        assert_eq!(tf.transforms[0].parent_frame_id, frames::MAP);
+        assert_eq!(tf.transforms[0].child_frame_id, frames::ODOM);
+        // Odometry 1 is at x = 1, the pose at 1.5: odom sits 0.5 m ahead.
+        assert!((tf.transforms[0].translation.unwrap().x - 0.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn without_odometry_the_pose_places_base_link_itself() {
+        let mut c = Composer::new(None, WallHints::default(), ComposeOptions::default());
+        let mut out = Vec::new();
+        c.pose(&zeroed::<PoseEstimate>(), &mut out);
+        let tf = out.iter().find(|m| m.topic == topics::TF).unwrap();
+        let tf = FrameTransforms::decode(&tf.data[..]).unwrap();
+        let pairs: Vec<_> = tf
+            .transforms
+            .iter()
+            .map(|t| (t.parent_frame_id.as_str(), t.child_frame_id.as_str()))
+            .collect();
+        assert_eq!(
+            pairs,
+            [
+                (frames::MAP, frames::ODOM),
+                (frames::ODOM, frames::BASE_LINK)
+            ]
+        );
+    }
+
+    #[test]
+    fn unwanted_topics_are_not_built_and_waypoints_are_rate_limited() {
+        let mut c = Composer::new(None, WallHints::default(), ComposeOptions::default());
+        c.set_wanted(|t| t == topics::WAYPOINTS);
+        let mut out = Vec::new();
+        let mut w = zeroed::<WaypointStates>();
+        for stamp_ms in [0u64, 100, 200, 250, 400] {
+            w.header.stamp_ns = stamp_ms * 1_000_000;
+            c.waypoints(&w, &mut out);
+            c.pose(&zeroed::<PoseEstimate>(), &mut out);
+        }
+        // 0, 200 and 400 ms: one every 200 ms of stamps; nothing else asked for.
+        assert_eq!(topics_of(&out), [topics::WAYPOINTS; 3]);
+    }
+}

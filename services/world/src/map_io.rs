@@ -623,6 +623,11 @@ mod tests {
         save_map(&a, dir.join("again.yaml")).unwrap();
         assert_eq!(load_map(dir.join("again.yaml")).unwrap(), a);
         assert!(dir.join("again.pgm").exists());
+        // The image a YAML names, resolved beside it, as the loader reads it.
+        assert_eq!(
+            map_image_path(dir.join("again.yaml")).unwrap(),
+            dir.join("again.pgm")
+        );
     }
 
     #[test]
