@@ -160,7 +160,8 @@ pub struct BenchArgs {
     /// run: the JSON holds no distributions).
     #[arg(long, conflicts_with = "plot")]
     pub from_json: Option<PathBuf>,
-    /// Write an SVG plot of the latency distributions.
+    /// Write a plot of the latency distributions (`.svg`, or `.png`
+    /// rasterised from the same SVG).
     #[arg(long)]
     pub plot: Option<PathBuf>,
     /// Directory of `mfnav-bench-endpoint` and the stack's binaries

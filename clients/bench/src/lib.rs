@@ -60,7 +60,10 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
     // Outputs are checked before minutes of measuring; `-` is stdout.
     mfnav_output::check_all([&args.json, &args.markdown, &args.plot])?;
     if args.plot.as_ref().is_some_and(|p| p.as_os_str() == "-") {
-        anyhow::bail!("--plot -: the plot is an SVG file; give it a path");
+        anyhow::bail!("--plot -: the plot is a file (.svg or .png); give it a path");
+    }
+    if let Some(p) = &args.plot {
+        mfnav_figure::format_of(p)?;
     }
     let report = match &args.from_json {
         Some(p) => serde_json::from_slice::<Report>(

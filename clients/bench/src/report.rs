@@ -598,10 +598,22 @@ const COLORS: [RGBColor; 6] = [
     RGBColor(140, 86, 75),
 ];
 
-/// SVG plot: one panel per payload and pinning, one line per transport: the
-/// half-round-trip latency (log scale) against the percentile (as nines:
-/// 1 = 90 %, 2 = 99 %, 3 = 99.9 %).
+/// Percentiles marked on the latency plot, with where they sit on its
+/// "nines" axis (-log10(1 - p)).
+const MARKED_PERCENTILES: [(&str, f64); 5] = [
+    ("p50", std::f64::consts::LOG10_2),
+    ("p90", 1.0),
+    ("p99", 2.0),
+    ("p99.9", 3.0),
+    ("p99.99", 4.0),
+];
+
+/// The latency plot (`.svg` or `.png`): one panel per payload and pinning,
+/// one line per transport: the half-round-trip latency (log scale) against
+/// the percentile on a "nines" axis (-log10(1 - p): the tail spread out),
+/// with p50, p90, p99, p99.9 (and p99.99) marked and labelled.
 pub fn plot(r: &Report, path: &Path) -> anyhow::Result<()> {
+    mfnav_figure::format_of(path)?;
     let half: Vec<&TransportResult> = r
         .transports
         .iter()
@@ -618,14 +630,36 @@ pub fn plot(r: &Report, path: &Path) -> anyhow::Result<()> {
         }
     }
     let (cols, rows) = (payloads.len().max(1), pinnings.len().max(1));
-    let root = SVGBackend::new(path, (420 * cols as u32, 340 * rows as u32)).into_drawing_area();
+    let mut svg = String::new();
+    const LEGEND_H: u32 = 44;
+    let root = SVGBackend::with_string(&mut svg, (560 * cols as u32, 430 * rows as u32 + LEGEND_H))
+        .into_drawing_area();
     let draw = || -> Result<(), Box<dyn std::error::Error>> {
         root.fill(&WHITE)?;
-        let panels = root.split_evenly((rows, cols));
+        let (legend, panels) = root.split_vertically(LEGEND_H);
+        let panels = panels.split_evenly((rows, cols));
         let names: Vec<&str> = crate::transport::Transport::ALL
             .iter()
             .map(|t| t.as_str())
             .collect();
+        // One legend for every panel, in a strip above them.
+        let mut x = 40;
+        for (idx, name) in names.iter().enumerate() {
+            if !half.iter().any(|t| t.name == *name) {
+                continue;
+            }
+            let color = COLORS[idx % COLORS.len()];
+            legend.draw(&PathElement::new(
+                vec![(x, 24), (x + 30, 24)],
+                color.stroke_width(3),
+            ))?;
+            legend.draw(&Text::new(
+                name.to_string(),
+                (x + 38, 13),
+                ("sans-serif", 20),
+            ))?;
+            x += 38 + (name.len() as f64 * 0.55 * 20.0) as i32 + 36;
+        }
         for (ri, pin) in pinnings.iter().enumerate() {
             for (ci, payload) in payloads.iter().enumerate() {
                 let area = &panels[ri * cols + ci];
@@ -651,19 +685,25 @@ pub fn plot(r: &Report, path: &Path) -> anyhow::Result<()> {
                     .iter()
                     .flat_map(|t| t.curve.iter().map(|c| c.0))
                     .fold(1.0f64, f64::max);
+                let (y0, y1) = (lo * 0.8, hi * 1.6);
                 let mut chart = ChartBuilder::on(area)
                     .caption(
                         format!("{payload}, {pin} cores (half RTT)"),
-                        ("sans-serif", 16),
+                        ("sans-serif", 24),
                     )
-                    .margin(8)
-                    .x_label_area_size(30)
-                    .y_label_area_size(50)
-                    .build_cartesian_2d(0f64..xmax, (lo * 0.8..hi * 1.25).log_scale())?;
+                    .margin(10)
+                    .x_label_area_size(48)
+                    .y_label_area_size(64)
+                    .build_cartesian_2d(0f64..xmax, (y0..y1).log_scale())?;
                 chart
                     .configure_mesh()
-                    .x_desc("percentile (nines: 1 = 90%, 2 = 99%, 3 = 99.9%)")
-                    .y_desc("latency, us")
+                    .light_line_style(TRANSPARENT)
+                    .bold_line_style(BLACK.mix(0.1))
+                    .x_labels(0)
+                    .x_desc("percentile (tail spread out: -log10(1 - p))")
+                    .y_desc("latency [us]")
+                    .label_style(("sans-serif", 19))
+                    .axis_desc_style(("sans-serif", 20))
                     .y_label_formatter(&|v| {
                         if *v >= 1.0 {
                             format!("{v:.0}")
@@ -672,25 +712,32 @@ pub fn plot(r: &Report, path: &Path) -> anyhow::Result<()> {
                         }
                     })
                     .draw()?;
+                for (label, x) in MARKED_PERCENTILES.iter().filter(|(_, x)| *x <= xmax) {
+                    chart.draw_series(DashedLineSeries::new(
+                        [(*x, y0), (*x, y1)],
+                        4,
+                        4,
+                        BLACK.mix(0.35).stroke_width(1),
+                    ))?;
+                    chart.draw_series(std::iter::once(Text::new(
+                        label.to_string(),
+                        (*x, y1),
+                        ("sans-serif", 19).into_font().color(&BLACK).pos(
+                            plotters::style::text_anchor::Pos::new(
+                                plotters::style::text_anchor::HPos::Center,
+                                plotters::style::text_anchor::VPos::Top,
+                            ),
+                        ),
+                    )))?;
+                }
                 for t in lines {
                     let idx = names.iter().position(|n| *n == t.name).unwrap_or(0);
                     let color = COLORS[idx % COLORS.len()];
-                    chart
-                        .draw_series(LineSeries::new(
-                            t.curve.iter().map(|&(x, y)| (x, y as f64 / 1000.0)),
-                            color.stroke_width(2),
-                        ))?
-                        .label(t.name.clone())
-                        .legend(move |(x, y)| {
-                            PathElement::new(vec![(x, y), (x + 16, y)], color.stroke_width(2))
-                        });
+                    chart.draw_series(LineSeries::new(
+                        t.curve.iter().map(|&(x, y)| (x, y as f64 / 1000.0)),
+                        color.stroke_width(2),
+                    ))?;
                 }
-                chart
-                    .configure_series_labels()
-                    .background_style(WHITE.mix(0.8))
-                    .border_style(BLACK)
-                    .position(SeriesLabelPosition::UpperLeft)
-                    .draw()?;
             }
         }
         root.present()?;
@@ -698,7 +745,10 @@ pub fn plot(r: &Report, path: &Path) -> anyhow::Result<()> {
     };
     draw()
         .map_err(|e| anyhow::anyhow!("{e}"))
-        .with_context(|| format!("plotting {}", path.display()))
+        .with_context(|| format!("plotting {}", path.display()))?;
+    drop(root);
+    mfnav_figure::save(path, &svg)?;
+    Ok(())
 }
 
 #[cfg(test)]

@@ -59,7 +59,8 @@ fn every_binary_answers_version() {
 
 /// Output paths are checked before the work: with a folder that does not
 /// exist, `experiment` fails at once (before any trial; here even before the
-/// course would load), naming the path, for each output option.
+/// course would load), naming the path, for each output option; so is a
+/// figure format that does not exist.
 #[test]
 fn an_unwritable_output_fails_before_the_work_starts() {
     let bad = "/nonexistent-mfnav-folder/r.json";
@@ -80,6 +81,15 @@ fn an_unwritable_output_fails_before_the_work_starts() {
             bad,
         ],
         vec!["eval-suite", "--json", bad],
+        // A figure format that does not exist, in a folder that does.
+        vec![
+            "experiment",
+            "--trials",
+            "50",
+            "--plot",
+            "/tmp/mfnav-figure.pdf",
+        ],
+        vec!["bench", "--plot", "/tmp/mfnav-bench.pdf"],
     ] {
         let t = std::time::Instant::now();
         let out = Command::new(MFNAV)
@@ -88,7 +98,8 @@ fn an_unwritable_output_fails_before_the_work_starts() {
             .expect("mfnav runs");
         let stderr = String::from_utf8_lossy(&out.stderr);
         assert!(!out.status.success(), "{args:?}");
-        assert!(stderr.contains(bad), "{args:?}: {stderr}");
+        let named = args.last().unwrap();
+        assert!(stderr.contains(named), "{args:?}: {stderr}");
         assert!(!stderr.contains("panicked"), "{args:?}: {stderr}");
         // Not a timing assertion: 50 trials would take minutes, so an
         // answer before any ran is what this tells apart.

@@ -208,6 +208,9 @@ pub fn run_cli(args: &ExperimentArgs, out: &mut dyn Write) -> Result<ExperimentR
             "--plot -: the figures are two files, give a path".into(),
         ));
     }
+    if let Some(p) = &args.plot {
+        crate::plot::check_figure_path(p)?;
+    }
     let spec = spec_from_args(args)?;
     let bar = !args.quiet && std::io::stderr().is_terminal();
     let report = run_experiment(&spec, |done, total| {

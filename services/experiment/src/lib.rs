@@ -17,7 +17,7 @@
 //! - [`render_table`] / [`render_markdown`] lay the report out like Tables 3
 //!   and 4, with the paper's figures ([`PaperFigures`]) beside them when the
 //!   course has ten waypoints; nothing else about the course is special.
-//! - [`plot_figure8`], [`plot_map`] and [`plot_report`] draw SVG figures.
+//! - [`plot_figure8`], [`plot_map`] and [`plot_report`] draw the figures (SVG or PNG).
 //! - [`ExperimentArgs`] and [`run_cli`] are the `mfnav experiment` command
 //!   (a command line flattens the arguments into its subcommand); the
 //!   example `experiment` runs it standalone.
@@ -43,7 +43,7 @@ pub use paper::{
     PAPER_AVERAGE_NOTE, PAPER_WAYPOINT_COUNT, PaperFigures, PaperMode, PaperWaypoint, TABLE3_OFF,
     TABLE3_ON, TABLE4_OFF, TABLE4_ON,
 };
-pub use plot::{PlotError, figure_path, plot_figure8, plot_map, plot_report};
+pub use plot::{PlotError, check_figure_path, figure_path, plot_figure8, plot_map, plot_report};
 pub use run::{
     ExperimentError, ExperimentReport, ExperimentSpec, Runs, run_experiment, to_json, trial_seed,
 };

@@ -1,5 +1,7 @@
-//! Figures with `plotters` (SVG backend; text is emitted as SVG `<text>`, so
-//! no font is rendered or needed at build time).
+//! Figures with `plotters`, drawn as SVG (text as SVG `<text>`) and written
+//! as SVG or PNG by the path's extension (`mfnav-figure`: the PNG is the
+//! same SVG rasterised, 3x, with the system's fonts). Sized for a paper:
+//! text stays legible with the figure scaled to one column.
 //!
 //! - [`plot_figure8`]: the paper's Figure 8, mean error against waypoint
 //!   number for Feedback ON and OFF with +-1 standard deviation bands, one
@@ -19,9 +21,12 @@ use std::path::Path;
 /// Why a figure could not be drawn.
 #[derive(Debug, thiserror::Error)]
 pub enum PlotError {
-    /// The path does not end in `.svg` (the only format built in).
-    #[error("{0}: unsupported figure format (only .svg is built in)")]
+    /// The path ends neither in `.svg` nor in `.png`.
+    #[error("{0}: unsupported figure format (use .svg or .png)")]
     Format(String),
+    /// The figure could not be written (no font for a PNG, I/O).
+    #[error(transparent)]
+    Figure(mfnav_figure::FigureError),
     /// plotters failed (usually: the file could not be written).
     #[error("drawing {path}: {message}")]
     Draw {
@@ -40,15 +45,49 @@ fn mode_color(feedback: bool) -> RGBColor {
     if feedback { ON_COLOR } else { OFF_COLOR }
 }
 
-fn check_svg(path: &Path) -> Result<(), PlotError> {
-    if path
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("svg"))
-    {
-        Ok(())
-    } else {
-        Err(PlotError::Format(path.display().to_string()))
+impl From<mfnav_figure::FigureError> for PlotError {
+    fn from(e: mfnav_figure::FigureError) -> Self {
+        match e {
+            mfnav_figure::FigureError::Format(p) => PlotError::Format(p),
+            other => PlotError::Figure(other),
+        }
     }
+}
+
+/// Checks that `path` names a figure format (before any work is done).
+pub fn check_figure_path(path: &Path) -> Result<(), PlotError> {
+    mfnav_figure::format_of(path)?;
+    Ok(())
+}
+
+/// Font sizes, pixels, for figures about 900 pixels wide: at one column
+/// (3.4 inches) the tick labels are 6 pt and the titles 8 pt.
+const TITLE_PX: u32 = 28;
+const AXIS_PX: u32 = 24;
+const TICK_PX: u32 = 21;
+const LEGEND_PX: u32 = 21;
+
+/// Draws a figure of `size` pixels with `draw` and writes it to `path`
+/// (SVG or PNG by its extension).
+fn draw_figure<F>(path: &Path, size: (u32, u32), draw: F) -> Result<(), PlotError>
+where
+    F: FnOnce(
+        &DrawingArea<SVGBackend<'_>, Shift>,
+    ) -> Result<
+        (),
+        DrawingAreaErrorKind<<SVGBackend<'static> as DrawingBackend>::ErrorType>,
+    >,
+{
+    check_figure_path(path)?;
+    let err = draw_err(path);
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
+        draw(&root).map_err(|e| err(&e))?;
+        root.present().map_err(|e| err(&e))?;
+    }
+    mfnav_figure::save(path, &svg)?;
+    Ok(())
 }
 
 fn draw_err(path: &Path) -> impl Fn(&dyn std::fmt::Display) -> PlotError + '_ {
@@ -87,19 +126,81 @@ fn series(r: &ModeReport, loc: bool) -> Series {
         .collect()
 }
 
-/// Draws Figure 8 of the paper from `report` into the SVG file `path`.
+/// Draws Figure 8 of the paper from `report` into `path` (`.svg` or
+/// `.png`): a legend strip over two panels with a logarithmic error axis, so
+/// the feedback-ON curve (centimetres) stays readable next to OFF (metres).
 pub fn plot_figure8(report: &ExperimentReport, path: impl AsRef<Path>) -> Result<(), PlotError> {
-    let path = path.as_ref();
-    check_svg(path)?;
-    let err = draw_err(path);
-    let root = SVGBackend::new(path, (1200, 480)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| err(&e))?;
-    let panels = root.split_evenly((1, 2));
-    for (panel, loc) in panels.iter().zip([true, false]) {
-        draw_error_panel(report, panel, loc).map_err(|e| err(&e))?;
+    draw_figure(path.as_ref(), (1000, 470), |root| {
+        root.fill(&WHITE)?;
+        let (legend, panels) = root.split_vertically(46);
+        draw_figure8_legend(report, &legend)?;
+        for (panel, loc) in panels.split_evenly((1, 2)).iter().zip([true, false]) {
+            draw_error_panel(report, panel, loc)?;
+        }
+        Ok(())
+    })
+}
+
+/// The legend of Figure 8, one row: each mode's mean (solid, with its band),
+/// and the paper's means (dashed) when shown.
+fn draw_figure8_legend<DB: DrawingBackend>(
+    report: &ExperimentReport,
+    area: &DrawingArea<DB, Shift>,
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    let mut entries: Vec<(String, RGBColor, bool)> = Vec::new();
+    for r in report.runs.iter() {
+        let mode = r.label().to_uppercase();
+        entries.push((
+            format!("Feedback {mode} (mean ± sd)"),
+            mode_color(r.feedback),
+            false,
+        ));
     }
-    root.present().map_err(|e| err(&e))?;
+    if report.compare_with_paper() {
+        for r in report.runs.iter() {
+            let mode = r.label().to_uppercase();
+            entries.push((format!("paper {mode}"), mode_color(r.feedback), true));
+        }
+    }
+    let font = ("sans-serif", LEGEND_PX).into_font();
+    let y = 26;
+    let mut x = 40;
+    for (label, color, dashed) in entries {
+        if dashed {
+            for k in 0..3 {
+                let x0 = x + k * 11;
+                area.draw(&PathElement::new(
+                    vec![(x0, y), (x0 + 7, y)],
+                    color.stroke_width(2),
+                ))?;
+            }
+        } else {
+            area.draw(&Rectangle::new(
+                [(x, y - 8), (x + 30, y + 8)],
+                color.mix(0.18).filled(),
+            ))?;
+            area.draw(&PathElement::new(
+                vec![(x, y), (x + 30, y)],
+                color.stroke_width(3),
+            ))?;
+        }
+        area.draw(&Text::new(
+            label.clone(),
+            (x + 38, y - LEGEND_PX as i32 / 2 - 1),
+            font.clone(),
+        ))?;
+        // Advance by the label's estimated width (about half an em per
+        // character in a sans-serif face).
+        x += 38 + (label.chars().count() as f64 * 0.52 * LEGEND_PX as f64) as i32 + 26;
+    }
     Ok(())
+}
+
+/// A tick label of the logarithmic axis: no float noise (0.1, not 0.10000000000000002).
+fn log_tick(v: &f64) -> String {
+    let s = format!("{v:.3}");
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    s.to_string()
 }
 
 fn draw_error_panel<DB: DrawingBackend>(
@@ -109,34 +210,55 @@ fn draw_error_panel<DB: DrawingBackend>(
 ) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
     let n = report.waypoint_count.max(1);
     let paper = report.compare_with_paper();
-    let mut ymax: f64 = 0.5;
+    // The axis spans the smallest positive mean (halved) to the largest
+    // mean + sd; a zero error is drawn on the floor, 1 mm at the lowest.
+    let (mut lo, mut hi) = (f64::MAX, 0.5f64);
+    let mut take = |m: f64, top: f64| {
+        if m > 0.0 {
+            lo = lo.min(m);
+        }
+        hi = hi.max(top);
+    };
     for r in report.runs.iter() {
         for (_, m, s) in series(r, loc) {
-            ymax = ymax.max(m + s);
+            take(m, m + s);
         }
         if paper {
             for w in &report.paper.mode(r.feedback).per_waypoint {
-                ymax = ymax.max(if loc { w.loc_mean_m } else { w.wp_mean_m });
+                let m = if loc { w.loc_mean_m } else { w.wp_mean_m };
+                take(m, m);
             }
         }
     }
+    let floor = if lo == f64::MAX {
+        0.01
+    } else {
+        (lo / 2.0).clamp(1e-3, 0.05)
+    };
+    let top = hi * 1.5;
+    let clamp = move |v: f64| v.clamp(floor, top);
     let title = if loc {
         "Self-position error (Table 3)"
     } else {
         "Waypoint estimation error (Table 4)"
     };
     let mut chart = ChartBuilder::on(area)
-        .caption(title, ("sans-serif", 20))
+        .caption(title, ("sans-serif", TITLE_PX))
         .margin(12)
-        .x_label_area_size(40)
-        .y_label_area_size(50)
-        .build_cartesian_2d(0.5f64..n as f64 + 0.5, 0f64..ymax * 1.1)?;
+        .x_label_area_size(52)
+        .y_label_area_size(74)
+        .build_cartesian_2d(0.5f64..n as f64 + 0.5, (floor..top).log_scale())?;
     chart
         .configure_mesh()
+        .light_line_style(TRANSPARENT)
+        .bold_line_style(BLACK.mix(0.12))
         .x_desc("waypoint number")
-        .y_desc("error [m]")
+        .y_desc("error [m], log scale")
+        .label_style(("sans-serif", TICK_PX))
+        .axis_desc_style(("sans-serif", AXIS_PX))
         .x_labels(n.min(20))
         .x_label_formatter(&|x| format!("{}", x.round() as i64))
+        .y_label_formatter(&log_tick)
         .draw()?;
     for r in report.runs.iter() {
         let color = mode_color(r.feedback);
@@ -144,52 +266,38 @@ fn draw_error_panel<DB: DrawingBackend>(
         if s.is_empty() {
             continue;
         }
-        let mut band: Vec<(f64, f64)> = s.iter().map(|&(x, m, sd)| (x, m + sd)).collect();
-        band.extend(s.iter().rev().map(|&(x, m, sd)| (x, (m - sd).max(0.0))));
+        let mut band: Vec<(f64, f64)> = s.iter().map(|&(x, m, sd)| (x, clamp(m + sd))).collect();
+        band.extend(s.iter().rev().map(|&(x, m, sd)| (x, clamp(m - sd))));
         chart.draw_series(std::iter::once(Polygon::new(
             band,
             color.mix(0.18).filled(),
         )))?;
-        let name = format!("Feedback {}", r.label().to_uppercase());
-        chart
-            .draw_series(LineSeries::new(
-                s.iter().map(|&(x, m, _)| (x, m)),
-                color.stroke_width(2),
-            ))?
-            .label(format!("{name} (mean, +-1 sd)"))
-            .legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
-            });
+        chart.draw_series(LineSeries::new(
+            s.iter().map(|&(x, m, _)| (x, clamp(m))),
+            color.stroke_width(3),
+        ))?;
         chart.draw_series(
             s.iter()
-                .map(|&(x, m, _)| Circle::new((x, m), 3, color.filled())),
+                .map(|&(x, m, _)| Circle::new((x, clamp(m)), 4, color.filled())),
         )?;
         if paper {
             let p = report.paper.mode(r.feedback);
             let pts: Vec<(f64, f64)> = p
                 .per_waypoint
                 .iter()
-                .map(|w| (w.index as f64, if loc { w.loc_mean_m } else { w.wp_mean_m }))
+                .map(|w| {
+                    let m = if loc { w.loc_mean_m } else { w.wp_mean_m };
+                    (w.index as f64, clamp(m))
+                })
                 .collect();
-            chart
-                .draw_series(DashedLineSeries::new(
-                    pts,
-                    6,
-                    4,
-                    color.mix(0.8).stroke_width(1),
-                ))?
-                .label(format!("paper, {name}"))
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 8, y)], color.stroke_width(1))
-                });
+            chart.draw_series(DashedLineSeries::new(
+                pts,
+                7,
+                5,
+                color.mix(0.8).stroke_width(2),
+            ))?;
         }
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperLeft)
-        .border_style(BLACK)
-        .background_style(WHITE.mix(0.85))
-        .draw()?;
     Ok(())
 }
 
@@ -259,13 +367,12 @@ pub fn plot_map(
     path: impl AsRef<Path>,
 ) -> Result<(), PlotError> {
     let path = path.as_ref();
-    check_svg(path)?;
-    let err = draw_err(path);
+    check_figure_path(path)?;
     let rects = wall_rects(map, 500);
     let extent = map_extent(map, &rects, waypoints, trials);
     let (x0, y0, x1, y1) = extent;
     // Equal scale on both axes.
-    let (extra_w, extra_h) = (70.0, 100.0);
+    let (extra_w, extra_h) = (110.0, 130.0);
     let mut px = (1000.0 - extra_w) / (x1 - x0);
     if (y1 - y0) * px + extra_h > 1400.0 {
         px = (1400.0 - extra_h) / (y1 - y0);
@@ -274,10 +381,9 @@ pub fn plot_map(
         ((x1 - x0) * px + extra_w).max(300.0) as u32,
         ((y1 - y0) * px + extra_h).max(200.0) as u32,
     );
-    let root = SVGBackend::new(path, size).into_drawing_area();
-    draw_map(&root, &rects, extent, waypoints, trials).map_err(|e| err(&e))?;
-    root.present().map_err(|e| err(&e))?;
-    Ok(())
+    draw_figure(path, size, |root| {
+        draw_map(root, &rects, extent, waypoints, trials)
+    })
 }
 
 /// Walls, waypoints and paths, with a metre of margin.
@@ -331,16 +437,18 @@ fn draw_map<DB: DrawingBackend>(
 ) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
     root.fill(&WHITE)?;
     let mut chart = ChartBuilder::on(root)
-        .caption("Map, paths and waypoints", ("sans-serif", 18))
+        .caption("Map, paths and waypoints", ("sans-serif", TITLE_PX))
         .margin(10)
-        .x_label_area_size(30)
-        .y_label_area_size(40)
+        .x_label_area_size(52)
+        .y_label_area_size(64)
         .build_cartesian_2d(x0..x1, y0..y1)?;
     chart
         .configure_mesh()
         .disable_mesh()
         .x_desc("x [m]")
         .y_desc("y [m]")
+        .label_style(("sans-serif", TICK_PX))
+        .axis_desc_style(("sans-serif", AXIS_PX))
         .draw()?;
     chart
         .draw_series(
@@ -366,12 +474,13 @@ fn draw_map<DB: DrawingBackend>(
         Text::new(
             format!("{}", i + 1),
             (w.position.x + 0.4, w.position.y + 0.4),
-            ("sans-serif", 13),
+            ("sans-serif", TICK_PX),
         )
     }))?;
     chart
         .configure_series_labels()
         .position(SeriesLabelPosition::UpperRight)
+        .label_font(("sans-serif", LEGEND_PX))
         .border_style(BLACK)
         .background_style(WHITE.mix(0.85))
         .draw()?;
@@ -439,7 +548,7 @@ pub fn plot_report(
     path: impl AsRef<Path>,
 ) -> Result<Vec<std::path::PathBuf>, PlotError> {
     let path = path.as_ref();
-    check_svg(path)?;
+    check_figure_path(path)?;
     plot_figure8(report, path)?;
     let labels: Vec<(String, &TrialResult)> = report
         .runs

@@ -124,7 +124,7 @@ fn the_paper_columns_appear_with_ten_waypoints_only() {
 }
 
 #[test]
-fn figures_are_svg_files() {
+fn figures_are_svg_or_png_files() {
     let r = report(10);
     let fig = temp("fig8.svg");
     plot_figure8(&r, &fig).unwrap();
@@ -133,9 +133,15 @@ fn figures_are_svg_files() {
     assert!(svg.contains("Feedback OFF") && svg.contains("Feedback ON"));
     assert!(svg.contains("paper"));
     assert!(matches!(
-        plot_figure8(&r, temp("fig8.png")),
+        plot_figure8(&r, temp("fig8.pdf")),
         Err(PlotError::Format(_))
     ));
+    // The same figure as PNG, 3x: 3000 pixels wide.
+    let png = temp("fig8.png");
+    plot_figure8(&r, &png).unwrap();
+    let bytes = std::fs::read(&png).unwrap();
+    assert_eq!(&bytes[1..4], b"PNG");
+    assert_eq!(u32::from_be_bytes(bytes[16..20].try_into().unwrap()), 3000);
 
     let c = mfnav_sim::course::test_loop_course(Default::default()).unwrap();
     let on = r.runs.on.as_ref().unwrap().first_trial().unwrap();
