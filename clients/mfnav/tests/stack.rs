@@ -163,6 +163,46 @@ fn the_paper_course_runs_to_the_end_as_processes_and_leaves_nothing_behind() {
     assert!(left.is_empty(), "services left behind: {left:?}");
 }
 
+#[test]
+fn a_run_recorded_by_mfnav_up_holds_every_scan_from_the_first_and_its_settings() {
+    let ns = unique_namespace("uprec");
+    let dir = temp_dir("uprec");
+    let descriptor = loop_descriptor(&dir, "lockstep");
+    let file = dir.join("run.mcap");
+    let file_arg = file.display().to_string();
+    let (code, report, stderr) = up(&descriptor, &ns, &["--seed", "3", "--record", &file_arg]);
+    assert_eq!(code, 0, "{report}\n{stderr}");
+    let bytes = std::fs::read(&file).expect("the recording was written");
+    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+    // The recorder subscribed before the simulator started: the first scan
+    // (sequence 0) and every one after it are there.
+    let mut seqs: Vec<u32> = mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .map(|m| m.unwrap())
+        .filter(|m| m.channel.topic == "/raw/scan")
+        .map(|m| m.sequence)
+        .collect();
+    seqs.sort_unstable();
+    assert!(seqs.len() > 100, "{} scans", seqs.len());
+    assert_eq!(seqs, (0..seqs.len() as u32).collect::<Vec<_>>());
+    assert!(summary.channels.values().any(|c| c.topic == "/map"));
+    // The run's settings are in the file's metadata.
+    let index = summary
+        .metadata_indexes
+        .iter()
+        .find(|m| m.name == "mfnav")
+        .expect("an mfnav metadata record");
+    let meta = mcap::read::metadata(&bytes, index).unwrap();
+    assert_eq!(meta.metadata["seed"], "3");
+    assert_eq!(meta.metadata["mode"], "lockstep");
+    assert_eq!(
+        meta.metadata["descriptor"],
+        descriptor.display().to_string()
+    );
+    let left = list_services(&ns).unwrap();
+    assert!(left.is_empty(), "services left behind: {left:?}");
+}
+
 /// A corridor from the origin north, and a closed room east of it: a
 /// waypoint in the room is free space the robot can never reach.
 fn corridor_with_a_closed_room(dir: &Path) -> (PathBuf, PathBuf) {

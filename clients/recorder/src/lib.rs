@@ -43,7 +43,7 @@ mod replay;
 
 pub use encode::{RAW_ENCODING, RAW_SCHEMA_ENCODING, raw_topic};
 pub use record::{
-    ChunkCompression, LogTime, RecordArgs, RecordSummary, record, record_with_summary,
+    ChunkCompression, LogTime, RecordArgs, RecordSummary, record, record_with_summary, run_from,
 };
 pub use replay::{
     RecordingCheck, ReplayArgs, ReplaySummary, check_recording, replay, replay_with_summary,

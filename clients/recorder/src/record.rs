@@ -61,6 +61,10 @@ pub struct RecordArgs {
     /// descriptor, ...); repeatable.
     #[arg(long = "meta", value_name = "KEY=VALUE", value_parser = parse_meta)]
     pub meta: Vec<(String, String)>,
+    /// Only check the output path and the map and waypoint files, then exit
+    /// (what `mfnav up --check` runs).
+    #[arg(long)]
+    pub check: bool,
 }
 
 impl RecordArgs {
@@ -81,6 +85,7 @@ impl RecordArgs {
             compression: ChunkCompression::Zstd,
             max_particles: 500,
             meta: Vec::new(),
+            check: false,
         }
     }
 }
@@ -222,6 +227,25 @@ fn wall_ns() -> u64 {
         .unwrap_or(0)
 }
 
+/// `mfnav-record` as a process of a stack (`mfnav up --record` runs it
+/// through `mfnav run-process mfnav-record ...`): its arguments are
+/// [`RecordArgs`].
+pub fn run_from<I, T>(args: I) -> anyhow::Result<std::process::ExitCode>
+where
+    I: IntoIterator<Item = T>,
+    T: Into<std::ffi::OsString> + Clone,
+{
+    #[derive(clap::Parser)]
+    #[command(name = "mfnav-record")]
+    struct Cli {
+        #[command(flatten)]
+        record: RecordArgs,
+    }
+    use clap::Parser as _;
+    mfnav_plumbing::init_logging();
+    record(Cli::parse_from(args).record).map(|()| std::process::ExitCode::SUCCESS)
+}
+
 /// Records until a stop condition or SIGINT/SIGTERM; see [`RecordArgs`].
 pub fn record(args: RecordArgs) -> anyhow::Result<()> {
     let json = args.json.as_ref().map(mfnav_output::Output::new);
@@ -229,7 +253,11 @@ pub fn record(args: RecordArgs) -> anyhow::Result<()> {
         out.check()?;
     }
     let output = args.output.display().to_string();
+    let check = args.check;
     let summary = record_with_summary(args)?;
+    if check {
+        return Ok(());
+    }
     let total: u64 = summary.per_topic.values().sum();
     eprintln!(
         "mfnav record: {total} samples to {output} ({}); {} malformed dropped",
@@ -263,6 +291,10 @@ pub fn record_with_summary(args: RecordArgs) -> anyhow::Result<RecordSummary> {
     let topics = crate::parse_topics(&args.topics)?;
     // Inputs first: a bad map or waypoint file fails before the file exists.
     let scene = SceneFiles::load(&args)?;
+    if args.check {
+        mfnav_output::Output::new(&args.output).check()?;
+        return Ok(RecordSummary::default());
+    }
     let file = std::fs::File::create(&args.output)
         .with_context(|| format!("creating {}", args.output.display()))?;
     let compression = match args.compression {

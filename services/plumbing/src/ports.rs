@@ -622,6 +622,11 @@ impl<M: Message> Subscriber<M> {
         self.factory.dynamic_config().number_of_publishers()
     }
 
+    /// Subscribers currently connected to the service, this one included.
+    pub fn subscriber_count(&self) -> usize {
+        self.factory.dynamic_config().number_of_subscribers()
+    }
+
     /// Samples dropped as malformed since the port was created.
     pub fn dropped(&self) -> u64 {
         self.dropped.get()

@@ -51,6 +51,11 @@ pub struct UpArgs {
     /// port (default 8765), with the descriptor's map and waypoints.
     #[arg(long, value_name = "PORT", num_args = 0..=1, default_missing_value = "8765")]
     view: Option<u16>,
+    /// Also record every topic of the run into this MCAP file (`mfnav
+    /// record`, with the world's map and waypoints, and the seed, mode,
+    /// feedback and descriptor in its metadata).
+    #[arg(long, value_name = "PATH")]
+    record: Option<PathBuf>,
 }
 
 impl UpArgs {
@@ -117,33 +122,101 @@ pub const BUILTIN_PROCESSES: &[&str] = &[
     "mfnav-navigator",
     "mfnav-sim-driver",
     VIEW_PROCESS,
+    RECORD_PROCESS,
 ];
 
 /// The live view, as a process of a stack (`mfnav up --view`).
 const VIEW_PROCESS: &str = "mfnav-view";
+/// The recorder, as a process of a stack (`mfnav up --record`).
+const RECORD_PROCESS: &str = "mfnav-record";
 
-/// The process `mfnav up --view` adds: `mfnav view` on `port`, with the
-/// world's map and waypoints; restarted if it fails, never ending the run.
-fn view_process(port: u16, with_world: bool) -> descriptor::ProcessSpec {
-    let mut args = vec!["--port".to_string(), port.to_string()];
-    if with_world {
-        args.extend(["--map", "{map}", "--waypoints", "{waypoints}"].map(String::from));
+/// A process that only watches the stack (the view, the recorder): it
+/// subscribes to every topic the stack publishes, so it starts before the
+/// publishers (and [`start_one`] waits for its subscriptions), and it never
+/// ends the run.
+fn observer_process(
+    d: &Descriptor,
+    name: &str,
+    binary: &str,
+    args: Vec<String>,
+    restart: descriptor::RestartPolicy,
+) -> descriptor::ProcessSpec {
+    let mut subscribes: Vec<String> = Vec::new();
+    for t in d
+        .processes
+        .iter()
+        .flat_map(|p| p.publishes.iter())
+        .chain(d.external.iter())
+    {
+        if !subscribes.contains(t) {
+            subscribes.push(t.clone());
+        }
     }
     descriptor::ProcessSpec {
-        name: "view".into(),
-        binary: VIEW_PROCESS.into(),
+        name: name.into(),
+        binary: binary.into(),
         args,
         config: None,
         cpus: Vec::new(),
         restart: descriptor::Restart {
-            policy: descriptor::RestartPolicy::OnFailure,
+            policy: restart,
             ..Default::default()
         },
         publishes: Vec::new(),
-        subscribes: Vec::new(),
+        subscribes,
         ends_run: false,
         wake: Default::default(),
     }
+}
+
+/// `--map {map} --waypoints {waypoints}` when the descriptor has a world.
+fn world_args(d: &Descriptor) -> Vec<String> {
+    if d.world.is_some() {
+        ["--map", "{map}", "--waypoints", "{waypoints}"]
+            .map(String::from)
+            .to_vec()
+    } else {
+        Vec::new()
+    }
+}
+
+/// The process `mfnav up --view` adds: `mfnav view` on `port`; restarted
+/// if it fails.
+fn view_process(d: &Descriptor, port: u16) -> descriptor::ProcessSpec {
+    let mut args = vec!["--port".to_string(), port.to_string()];
+    args.extend(world_args(d));
+    observer_process(
+        d,
+        "view",
+        VIEW_PROCESS,
+        args,
+        descriptor::RestartPolicy::OnFailure,
+    )
+}
+
+/// The process `mfnav up --record` adds: `mfnav record -o path`, with the
+/// run's settings in the file's metadata; not restarted (a second start
+/// would overwrite the file).
+fn record_process(d: &Descriptor, descriptor_path: &Path, out: &Path) -> descriptor::ProcessSpec {
+    let mut args = vec!["-o".to_string(), out.display().to_string()];
+    args.extend(world_args(d));
+    for (k, v) in [
+        ("descriptor", descriptor_path.display().to_string()),
+        ("seed", "{seed}".to_string()),
+        ("mode", "{mode}".to_string()),
+        ("feedback", "{feedback}".to_string()),
+        ("mfnav", env!("CARGO_PKG_VERSION").to_string()),
+    ] {
+        args.push("--meta".into());
+        args.push(format!("{k}={v}"));
+    }
+    observer_process(
+        d,
+        "recorder",
+        RECORD_PROCESS,
+        args,
+        descriptor::RestartPolicy::Never,
+    )
 }
 
 /// Runs built-in process `name` with `args` (its own arguments, without
@@ -155,6 +228,7 @@ pub fn run_builtin(name: &str, args: Vec<std::ffi::OsString>) -> anyhow::Result<
         "mfnav-navigator" => mfnav_navigator::run_from(argv),
         "mfnav-sim-driver" => mfnav_drivers::sim_driver::run_from(argv),
         VIEW_PROCESS => mfnav_view::run_from(argv),
+        RECORD_PROCESS => mfnav_recorder::run_from(argv),
         other => anyhow::bail!(
             "{other}: not a process mfnav carries ({})",
             BUILTIN_PROCESSES.join(", ")
@@ -184,7 +258,10 @@ impl Plan {
             d.namespace = ns.clone();
         }
         if let Some(port) = args.view {
-            d.processes.push(view_process(port, d.world.is_some()));
+            d.processes.push(view_process(&d, port));
+        }
+        if let Some(out) = &args.record {
+            d.processes.push(record_process(&d, &path, out));
         }
         let exe = std::env::current_exe()?;
         let programs = descriptor::Programs {
@@ -372,6 +449,24 @@ fn refuse_running_stack(stack: &Stack, plan: &Plan) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// A subscriber held open to count a topic's subscribers.
+struct SubscriberProbe {
+    count: Box<dyn Fn() -> usize>,
+}
+
+impl SubscriberProbe {
+    fn open(stack: &Stack, topic: Topic) -> anyhow::Result<Self> {
+        Ok(ipc_types::with_message_type!(topic, M => {
+            let sub = stack.subscriber::<M>()?;
+            Self { count: Box::new(move || sub.subscriber_count()) }
+        }))
+    }
+
+    fn count(&self) -> usize {
+        (self.count)()
+    }
+}
+
 fn publisher_count(stack: &Stack, topic: Topic) -> anyhow::Result<usize> {
     Ok(ipc_types::with_message_type!(topic, M => stack.subscriber::<M>()?.publisher_count()))
 }
@@ -396,6 +491,18 @@ fn start_all(plan: &mut Plan, stack: &Stack) -> Result<(), String> {
 /// Starts one process and waits (bounded) for its services, watching that
 /// it stays alive.
 fn start_one(m: &mut Managed, stack: &Stack) -> anyhow::Result<()> {
+    // A process that only watches (publishes nothing) is up once it has
+    // subscribed to all it subscribes to: counted on probes opened before
+    // it starts, so the count it adds is its own.
+    let mut probes = Vec::new();
+    if m.spec.publishes.is_empty() {
+        for t in &m.spec.subscribes {
+            let topic = Topic::parse(t).with_context(|| format!("unknown topic {t}"))?;
+            let probe = SubscriberProbe::open(stack, topic)?;
+            let before = probe.count();
+            probes.push((probe, before));
+        }
+    }
     let pid = m.spawn(&[])?;
     tracing::info!(process = %m.spec.name, pid, "started");
     if m.spec.ends_run {
@@ -403,7 +510,7 @@ fn start_one(m: &mut Managed, stack: &Stack) -> anyhow::Result<()> {
     }
     let deadline = Instant::now() + Duration::from_secs(30);
     loop {
-        let mut all = true;
+        let mut all = probes.iter().all(|(p, before)| p.count() > *before);
         for t in &m.spec.publishes {
             let topic = Topic::parse(t).with_context(|| format!("unknown topic {t}"))?;
             all &= publisher_count(stack, topic)? > 0;
@@ -415,7 +522,10 @@ fn start_one(m: &mut Managed, stack: &Stack) -> anyhow::Result<()> {
             bail!("{} {} during start-up", m.spec.name, describe_exit(s));
         }
         if Instant::now() > deadline {
-            bail!("{} did not open its services within 30 s", m.spec.name);
+            bail!(
+                "{} did not open its services (or subscriptions) within 30 s",
+                m.spec.name
+            );
         }
         // The launcher, not a stack process, polls here: start-up only.
         std::thread::sleep(Duration::from_millis(5));
