@@ -136,12 +136,21 @@ fn figures_are_svg_or_png_files() {
         plot_figure8(&r, temp("fig8.pdf")),
         Err(PlotError::Format(_))
     ));
-    // The same figure as PNG, 3x: 3000 pixels wide.
+    // The same figure as PNG, 3x: 3000 pixels wide. Its text needs a
+    // system font; a machine without any gets the error that says so.
     let png = temp("fig8.png");
-    plot_figure8(&r, &png).unwrap();
-    let bytes = std::fs::read(&png).unwrap();
-    assert_eq!(&bytes[1..4], b"PNG");
-    assert_eq!(u32::from_be_bytes(bytes[16..20].try_into().unwrap()), 3000);
+    match plot_figure8(&r, &png) {
+        Ok(()) => {
+            let bytes = std::fs::read(&png).unwrap();
+            assert_eq!(&bytes[1..4], b"PNG");
+            assert_eq!(u32::from_be_bytes(bytes[16..20].try_into().unwrap()), 3000);
+        }
+        Err(PlotError::Figure(e @ mfnav_figure::FigureError::NoFont(_))) => {
+            assert!(e.to_string().contains("font"), "{e}");
+            eprintln!("no system font here: {e}");
+        }
+        Err(e) => panic!("{e}"),
+    }
 
     let c = mfnav_sim::course::test_loop_course(Default::default()).unwrap();
     let on = r.runs.on.as_ref().unwrap().first_trial().unwrap();
