@@ -178,10 +178,65 @@ fn guarded<T>(what: &str, f: impl FnOnce() -> mcap::McapResult<T>) -> anyhow::Re
     }
 }
 
+/// Largest uncompressed chunk read, bytes. The recorder writes chunks of
+/// about a megabyte (the largest message, a particle cloud, is 0.3 MB); the
+/// bound is far above that and far below what a corrupt size field can say.
+const MAX_CHUNK_BYTES: u64 = 256 << 20;
+
+/// Reads every chunk of a file, bounded, before the `mcap` reader does: a
+/// chunk may claim at most [`MAX_CHUNK_BYTES`] uncompressed, must
+/// decompress (zstd, or stored) to exactly what it claims, and every record
+/// in it must fit in it. The `mcap` reader (0.26) reserves whatever size a
+/// chunk or a record inside it claims, before reading it, so a corrupt
+/// length field would abort the process on the allocation (found by
+/// `mfnav-fuzz` once zstd chunks were read); the linear reader used here
+/// bounds every record by the buffer it reads.
+fn check_chunks(bytes: &[u8]) -> anyhow::Result<()> {
+    use mcap::read::LinearReader;
+    let records = guarded("the file header", || LinearReader::new(bytes))?;
+    let walk = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        for (i, record) in records.enumerate() {
+            let record = record.with_context(|| format!("record {i}: the file is malformed"))?;
+            let mcap::records::Record::Chunk { header, data } = record else {
+                continue;
+            };
+            let claimed = header.uncompressed_size;
+            if claimed > MAX_CHUNK_BYTES {
+                bail!(
+                    "record {i}: a chunk claims {claimed} uncompressed bytes (at most {MAX_CHUNK_BYTES} are read): the file is malformed"
+                );
+            }
+            let plain: std::borrow::Cow<[u8]> = match header.compression.as_str() {
+                "" => data,
+                "zstd" => zstd::bulk::decompress(&data, claimed as usize)
+                    .with_context(|| format!("record {i}: a zstd chunk does not decompress"))?
+                    .into(),
+                other => {
+                    bail!("record {i}: chunk compression {other:?} is not read (zstd or none)")
+                }
+            };
+            if plain.len() as u64 != claimed {
+                bail!(
+                    "record {i}: a chunk holds {} bytes, its header says {claimed}: the file is malformed",
+                    plain.len()
+                );
+            }
+            for (j, inner) in LinearReader::sans_magic(&plain).enumerate() {
+                inner.with_context(|| {
+                    format!("record {i}, chunk record {j}: the file is malformed")
+                })?;
+            }
+        }
+        Ok(())
+    }));
+    walk.unwrap_or_else(|_| bail!("the MCAP reader failed on a record: the file is malformed"))
+}
+
 /// The messages of a recording, in file order, each read under [`guarded`].
 fn messages(
     bytes: &[u8],
 ) -> anyhow::Result<impl Iterator<Item = anyhow::Result<mcap::Message<'static>>> + '_> {
+    check_chunks(bytes)?;
     let mut stream = guarded("the file header", || mcap::MessageStream::new(bytes))?;
     let mut failed = false;
     Ok(std::iter::from_fn(move || {
