@@ -164,6 +164,18 @@ def stack_args(ns, seed=1, answer_timeout_ms=20000, mode="lockstep"):
     return estimator, navigator, sim
 
 
+def reaches_map(frame, parents):
+    """Whether ``frame`` reaches ``map`` through ``parents`` (child frame id
+    -> parent frame id, from received transforms), without a cycle."""
+    seen = set()
+    while frame != "map":
+        if frame in seen or frame not in parents:
+            return False
+        seen.add(frame)
+        frame = parents[frame]
+    return True
+
+
 def wait_for_subscribers(ns, topic, n, timeout=30.0):
     """Waits (test side) until ``n`` subscribers are connected to ``ns/topic``."""
     from mfnav_client import BY_TOPIC, Subscriber, open_node

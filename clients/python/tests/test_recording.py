@@ -7,19 +7,11 @@ from mcap.records import Chunk
 from mcap.stream_reader import StreamReader
 from mcap_protobuf.decoder import DecoderFactory
 
-from conftest import WORLD, rust_bin, stack_args, unique_namespace, wait_for_subscribers
+from conftest import (
+    WORLD, reaches_map, rust_bin, stack_args, unique_namespace, wait_for_subscribers,
+)
 
 SIM_S = 6
-
-
-def reaches_map(frame, parents):
-    seen = set()
-    while frame != "map":
-        if frame in seen or frame not in parents:
-            return False
-        seen.add(frame)
-        frame = parents[frame]
-    return True
 
 
 def test_a_recording_holds_the_scene_with_stamped_log_times_in_zstd_chunks(procs, tmp_path):

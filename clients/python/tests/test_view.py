@@ -5,7 +5,9 @@ specification, not the Rust SDK the view uses)."""
 import math
 import time
 
-from conftest import WORLD, rust_bin, stack_args, unique_namespace, wait_for_subscribers
+from conftest import (
+    WORLD, reaches_map, rust_bin, stack_args, unique_namespace, wait_for_subscribers,
+)
 from foxglove_ws import FoxgloveClient
 
 SCHEMAS = {
@@ -39,16 +41,6 @@ def map_yaml():
             k, v = line.split(":", 1)
             fields[k.strip()] = v.strip()
     return fields
-
-
-def reaches_map(frame, parents):
-    seen = set()
-    while frame != "map":
-        if frame in seen or frame not in parents:
-            return False
-        seen.add(frame)
-        frame = parents[frame]
-    return True
 
 
 def collect(client, seconds):
