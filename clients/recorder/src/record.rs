@@ -6,7 +6,7 @@ use iceoryx2::port::listener::Listener;
 use iceoryx2::prelude::ipc;
 use ipc_types::*;
 use mfnav_plumbing::{Control, LoopEvent, Stack, Subscriber, WaitLoop};
-use mfnav_scene::{ComposeOptions, Composer, SceneMessage};
+use mfnav_scene::{ComposeOptions, Composer, SceneFiles, SceneMessage};
 use std::collections::BTreeMap;
 use std::io::BufWriter;
 use std::path::PathBuf;
@@ -290,7 +290,8 @@ pub(crate) fn per_topic_text(counts: &BTreeMap<String, u64>) -> String {
 pub fn record_with_summary(args: RecordArgs) -> anyhow::Result<RecordSummary> {
     let topics = crate::parse_topics(&args.topics)?;
     // Inputs first: a bad map or waypoint file fails before the file exists.
-    let scene = SceneFiles::load(&args)?;
+    let scene = SceneFiles::load(args.map.as_deref(), args.waypoints.as_deref())?;
+    let attachments = attachments_of(&args)?;
     if args.check {
         mfnav_output::Output::new(&args.output).check()?;
         return Ok(RecordSummary::default());
@@ -311,7 +312,7 @@ pub fn record_with_summary(args: RecordArgs) -> anyhow::Result<RecordSummary> {
         name: "mfnav".into(),
         metadata: metadata_of(&args),
     })?;
-    for (name, media_type, data) in &scene.attachments {
+    for (name, media_type, data) in &attachments {
         writer.attach(&mcap::Attachment {
             log_time: 0,
             create_time: wall_ns(),
@@ -414,53 +415,30 @@ pub fn record_with_summary(args: RecordArgs) -> anyhow::Result<RecordSummary> {
     Ok(summary)
 }
 
-/// The map and waypoints a recording draws and attaches.
-struct SceneFiles {
-    map: Option<mfnav_world::OccupancyGrid>,
-    hints: mfnav_scene::WallHints,
-    /// (name, media type, bytes).
-    attachments: Vec<(String, String, Vec<u8>)>,
-}
-
-impl SceneFiles {
-    fn load(args: &RecordArgs) -> anyhow::Result<Self> {
-        let mut attachments = Vec::new();
-        let mut attach = |path: &std::path::Path, media: &str| -> anyhow::Result<()> {
-            let data =
-                std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
-            attachments.push((path.display().to_string(), media.to_string(), data));
-            Ok(())
+/// The map and waypoint files a recording attaches (name, media type,
+/// bytes): the map's YAML and image, the waypoint file.
+fn attachments_of(args: &RecordArgs) -> anyhow::Result<Vec<(String, String, Vec<u8>)>> {
+    let mut files: Vec<(PathBuf, &str)> = Vec::new();
+    if let Some(p) = &args.map {
+        files.push((p.clone(), "application/yaml"));
+        let image = mfnav_world::map_image_path(p)?;
+        let media = match image.extension().and_then(|e| e.to_str()) {
+            Some("png") => "image/png",
+            _ => "image/x-portable-graymap",
         };
-        let map = match &args.map {
-            Some(p) => {
-                let map =
-                    mfnav_world::load_map(p).with_context(|| format!("map {}", p.display()))?;
-                attach(p, "application/yaml")?;
-                let image = mfnav_world::map_image_path(p)?;
-                let media = match image.extension().and_then(|e| e.to_str()) {
-                    Some("png") => "image/png",
-                    _ => "image/x-portable-graymap",
-                };
-                attach(&image, media)?;
-                Some(map)
-            }
-            None => None,
-        };
-        let hints = match &args.waypoints {
-            Some(p) => {
-                let list = mfnav_world::load_waypoints(p, map.as_ref())
-                    .with_context(|| format!("waypoints {}", p.display()))?;
-                attach(p, "application/yaml")?;
-                mfnav_scene::wall_hints(&list, map.as_ref())
-            }
-            None => Default::default(),
-        };
-        Ok(Self {
-            map,
-            hints,
-            attachments,
-        })
+        files.push((image, media));
     }
+    if let Some(p) = &args.waypoints {
+        files.push((p.clone(), "application/yaml"));
+    }
+    files
+        .into_iter()
+        .map(|(path, media)| {
+            let data =
+                std::fs::read(&path).with_context(|| format!("reading {}", path.display()))?;
+            Ok((path.display().to_string(), media.to_string(), data))
+        })
+        .collect()
 }
 
 /// The `mfnav` metadata record: what made the file, and the user's `--meta`.

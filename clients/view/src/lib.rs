@@ -21,7 +21,7 @@ use foxglove::websocket::{ChannelView, Client, ServerListener};
 use foxglove::{ChannelBuilder, Context, RawChannel, Schema, WebSocketServer};
 use ipc_types::*;
 use mfnav_plumbing::{Control, Stack, WaitLoop};
-use mfnav_scene::{ComposeOptions, Composer, SceneMessage, topics};
+use mfnav_scene::{ComposeOptions, Composer, SceneFiles, SceneMessage, topics};
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
@@ -133,18 +133,7 @@ impl Channels {
 
 /// Serves the view until SIGINT/SIGTERM (or `--duration-s`).
 pub fn view(args: ViewArgs) -> anyhow::Result<()> {
-    let map = match &args.map {
-        Some(p) => Some(mfnav_world::load_map(p).with_context(|| format!("map {}", p.display()))?),
-        None => None,
-    };
-    let hints = match &args.waypoints {
-        Some(p) => {
-            let list = mfnav_world::load_waypoints(p, map.as_ref())
-                .with_context(|| format!("waypoints {}", p.display()))?;
-            mfnav_scene::wall_hints(&list, map.as_ref())
-        }
-        None => Default::default(),
-    };
+    let files = SceneFiles::load(args.map.as_deref(), args.waypoints.as_deref())?;
     let opts = ComposeOptions {
         max_particles: args.max_particles,
         ..Default::default()
@@ -152,7 +141,7 @@ pub fn view(args: ViewArgs) -> anyhow::Result<()> {
     if args.check {
         return Ok(());
     }
-    let mut composer = Composer::new(map.as_ref(), hints, opts);
+    let mut composer = Composer::new(files.map.as_ref(), files.hints, opts);
 
     let stack = Stack::open(&args.namespace, "mfnav-view")?;
     let scan = stack.subscriber::<LaserScan>()?;

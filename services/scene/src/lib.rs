@@ -37,7 +37,7 @@ pub use compose::{ChannelSpec, ComposeOptions, Composer, SceneMessage, channels,
 pub use foxglove::messages;
 pub use scene::*;
 pub use trail::Trail;
-pub use walls::{WallHints, wall_hints};
+pub use walls::{SceneFiles, SceneFilesError, WallHints, wall_hints};
 
 /// Frame ids of the scene.
 pub mod frames {

@@ -1,7 +1,44 @@
 //! Which way the wall of each waypoint lies, for drawing it.
 
 use mfnav_geom::Point2;
-use mfnav_world::{Constraint, OccupancyGrid, WaypointList};
+use mfnav_world::{Constraint, MapError, OccupancyGrid, WaypointError, WaypointList};
+use std::path::Path;
+
+/// What a scene is drawn from, loaded from the stack's files: the map (when
+/// given) and the wall normals of the course (when a waypoint file is
+/// given; from the file, else from the map).
+#[derive(Debug, Clone, Default)]
+pub struct SceneFiles {
+    /// The map, drawn as a grid.
+    pub map: Option<OccupancyGrid>,
+    /// The walls of the waypoints.
+    pub hints: WallHints,
+}
+
+/// A map or waypoint file of a scene could not be loaded.
+#[derive(Debug, thiserror::Error)]
+pub enum SceneFilesError {
+    /// The map (the message names the file).
+    #[error("map: {0}")]
+    Map(#[from] MapError),
+    /// The waypoint file (the message names the file).
+    #[error("waypoints: {0}")]
+    Waypoints(#[from] WaypointError),
+}
+
+impl SceneFiles {
+    /// Loads the map and the waypoint file given (waypoints without a
+    /// distance take their constraint from the map, as the estimator reads
+    /// them).
+    pub fn load(map: Option<&Path>, waypoints: Option<&Path>) -> Result<Self, SceneFilesError> {
+        let map = map.map(mfnav_world::load_map).transpose()?;
+        let hints = match waypoints {
+            Some(p) => wall_hints(&mfnav_world::load_waypoints(p, map.as_ref())?, map.as_ref()),
+            None => WallHints::default(),
+        };
+        Ok(Self { map, hints })
+    }
+}
 
 /// Per waypoint, the map-frame normals (from the wall to the waypoint,
 /// radians) of the walls its constraint measures, in the order of its
