@@ -100,16 +100,20 @@ impl Topic {
                 max_publishers: 2,
                 max_subscribers: 8,
             },
-            // Waypoints and status change rarely; late joiners get the last one.
-            Topic::Waypoints | Topic::NavStatus => Qos {
+            // The status changes rarely; late joiners get the last one.
+            Topic::NavStatus => Qos {
                 subscriber_buffer: 8,
                 history: 1,
                 max_publishers: 2,
                 max_subscribers: 8,
             },
             // A restarted estimator re-initialises from the last pose it
-            // published: keep one sample of history.
-            Topic::Pose => Qos {
+            // published: keep one sample of history. The waypoint states are
+            // published with every pose, so a reader of both gets the same
+            // slack on each (with a shallower waypoint buffer, a reader that
+            // falls a few cycles behind kept every pose but lost waypoints);
+            // late joiners get the last one.
+            Topic::Pose | Topic::Waypoints => Qos {
                 subscriber_buffer: 16,
                 history: 1,
                 max_publishers: 2,

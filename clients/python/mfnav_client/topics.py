@@ -30,7 +30,7 @@ QOS = {
     "gnss": _DEFAULT,
     "ground_truth": _DEFAULT,
     "pose": Qos(16, 1, 2, 8),
-    "waypoints": Qos(8, 1, 2, 8),
+    "waypoints": Qos(16, 1, 2, 8),
     "particles": Qos(2, 1, 2, 8),
     "cmd_vel": _DEFAULT,
     "nav_status": Qos(8, 1, 2, 8),

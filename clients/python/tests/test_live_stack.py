@@ -69,5 +69,9 @@ def test_python_subscriber_receives_the_poses_the_stack_published(procs):
         assert abs(c["pose_weight_sum"] - 1.0) < 1e-6
         assert c["pose_std"]["x"] < 1.0 and c["pose_std"]["y"] < 1.0
     # The waypoints came along, one per pose, and name the course.
+    # Both topics have the same buffer depth, so a reader that kept every
+    # pose kept every waypoint state too.
+    missing = sorted(set(python) - {w["pose_seq"] for w in waypoints})
+    assert not missing, f"waypoint states missing for poses {missing[:10]}"
     assert len(waypoints) == len(python)
     assert waypoints[-1]["count"] == 10 and waypoints[-1]["pose_seq"] == rust_last
