@@ -18,7 +18,7 @@
 //! All geometry here is in the *believed* map frame: the scan is transformed
 //! with the current pose estimate.
 
-use crate::params::WaypointParams;
+use crate::params::{WallAssociation, WaypointParams};
 use mfnav_geom::Point2;
 use mfnav_world::{Constraint, Waypoint};
 use rand::{Rng, RngExt};
@@ -55,11 +55,14 @@ pub enum NoMeasurement {
     /// the waypoint's wall (the end of the corridor, a side passage): its
     /// distance would move the pose along the corridor by a wrong amount.
     WrongWall,
+    /// The self-position is too uncertain (beyond `max_pose_sigma`) to tell
+    /// the waypoint's wall from the others in the scan.
+    TooUncertain,
 }
 
 impl NoMeasurement {
     /// Every reason, in a fixed order (for counters).
-    pub const ALL: [NoMeasurement; 11] = [
+    pub const ALL: [NoMeasurement; 12] = [
         NoMeasurement::NoActiveWaypoint,
         NoMeasurement::NoConstraint,
         NoMeasurement::TooFar,
@@ -71,6 +74,7 @@ impl NoMeasurement {
         NoMeasurement::NotPerpendicular,
         NoMeasurement::Implausible,
         NoMeasurement::WrongWall,
+        NoMeasurement::TooUncertain,
     ];
     /// Position in [`NoMeasurement::ALL`].
     pub fn index(self) -> usize {
@@ -188,6 +192,9 @@ pub fn measure_with_heading<R: Rng + ?Sized>(
     }
     let pc = sanitize_cov(pose_cov);
     let sigma_max = largest_sigma(pc);
+    if sigma_max > p.max_pose_sigma {
+        return Err(NoMeasurement::TooUncertain);
+    }
     let radius = reach + p.search_margin + p.search_sigmas * sigma_max;
     let cand: Vec<Point2> = points
         .iter()
@@ -218,25 +225,29 @@ pub fn measure_with_heading<R: Rng + ?Sized>(
                     return Err(NoMeasurement::WrongWall);
                 }
             }
-            for line in lines {
+            // Every candidate that passes the gate, nearest first, with its
+            // squared Mahalanobis shift.
+            let passing = lines.into_iter().filter_map(|line| {
                 let s = line.signed_distance(w);
                 let foot = w - line.normal.scale(s);
                 let measured = foot + line.normal.scale(d);
                 let n = line.normal;
                 // One constrained direction: the shift along the normal.
                 let r = n.dot(measured - w);
-                let var = variance_along(gate_cov, n);
-                if r * r > p.gate_sigmas * p.gate_sigmas * var {
-                    continue;
-                }
-                return Ok(WallMeasurement {
-                    measured,
-                    foot,
-                    constraints: vec![WallConstraint { line, d }],
-                    information: wall_information(n, sigma2),
-                });
-            }
-            Err(NoMeasurement::Implausible)
+                let m2 = r * r / variance_along(gate_cov, n);
+                (m2 <= p.gate_sigmas * p.gate_sigmas).then_some((m2, line, foot, measured))
+            });
+            let chosen = match p.association {
+                WallAssociation::Nearest => passing.take(1).next(),
+                WallAssociation::Likeliest => passing.min_by(|a, b| a.0.total_cmp(&b.0)),
+            };
+            let (_, line, foot, measured) = chosen.ok_or(NoMeasurement::Implausible)?;
+            Ok(WallMeasurement {
+                measured,
+                foot,
+                constraints: vec![WallConstraint { line, d }],
+                information: wall_information(line.normal, sigma2),
+            })
         }
         Constraint::Corner { d_x, d_y } => {
             let (lines, err) = candidate_lines(&cand, w, robot, p, rng, 4);
@@ -316,6 +327,9 @@ pub fn measure_wall_ahead<R: Rng + ?Sized>(
     let (n, d) = end_wall(corner, d_x, d_y, to_robot).ok_or(NoMeasurement::Ambiguous)?;
     let t = n.perp();
     let pc = sanitize_cov(pose_cov);
+    if largest_sigma(pc) > p.max_pose_sigma {
+        return Err(NoMeasurement::TooUncertain);
+    }
     let band = p.search_margin + p.search_sigmas * variance_along(pc, n).max(0.0).sqrt();
     let across = p.segment_radius + d_x.max(d_y);
     let foot = w - n.scale(d);

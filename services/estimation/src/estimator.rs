@@ -15,6 +15,7 @@ use nalgebra::{Matrix2, Vector2};
 use rand::SeedableRng;
 use rand::rngs::Xoshiro256PlusPlus;
 use serde::{Deserialize, Serialize};
+use std::f64::consts::{FRAC_PI_2, PI};
 
 /// Why an [`Estimator`] could not be built or (re)initialised.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -589,6 +590,11 @@ fn validate_measurements(p: &EstimatorParams) -> Result<(), EstimatorError> {
         w.wall_angle_gate > 0.0 && w.wall_angle_gate.is_finite(),
         "waypoint.wall_angle_gate",
         "must be a positive angle in radians",
+    )?;
+    check(
+        w.max_pose_sigma > 0.0,
+        "waypoint.max_pose_sigma",
+        "must be positive, metres (inf: no limit)",
     )?;
     let h = &p.health;
     check(
@@ -1470,7 +1476,13 @@ impl Estimator {
         // heading that puts it on the wall's map direction.
         let n = c.line.normal;
         let relative = normalize_angle(n.y.atan2(n.x) - believed.yaw);
-        let measured = normalize_angle(wall_yaw - relative);
+        let mut measured = normalize_angle(wall_yaw - relative);
+        // The far side of a corridor is parallel to the waypoint's wall and
+        // its normal (oriented towards the robot) opposite: it gives the
+        // heading as well, half a turn away.
+        if normalize_angle(believed.yaw - measured).abs() > FRAC_PI_2 {
+            measured = normalize_angle(measured + PI);
+        }
         let fit = 12f64.sqrt() * c.line.rms
             / (c.line.length.max(1e-3) * (c.line.inliers.max(1) as f64).sqrt());
         let sd = wp.heading_sigma.hypot(fit);

@@ -540,6 +540,17 @@ pub struct WaypointParams {
     /// No measurement while the believed robot is farther than this from the
     /// waypoint, metres. Default 6.0.
     pub max_robot_distance: f64,
+    /// No measurement while the self-position's largest standard deviation
+    /// exceeds this, metres ([`crate::NoMeasurement::TooUncertain`]). A
+    /// wall tells which way the pose is wrong only while the pose is known
+    /// well enough to tell which wall in the scan is the waypoint's; beyond
+    /// that the nearest wall that passes the gates is a guess, and the
+    /// feedback's resampling picks the particles whose headings agree with
+    /// the guess, collapsing the spread around it.
+    pub max_pose_sigma: f64,
+    /// Which of the straight segments near a wall waypoint that pass the
+    /// gates is its wall.
+    pub association: WallAssociation,
     /// The feedback re-weighting is applied in tempered stages when in one
     /// step it would leave an effective sample size below this fraction of
     /// the particles (progressive correction). Default 0.3.
@@ -587,6 +598,21 @@ pub struct WaypointParams {
     pub heading_gate_max: f64,
 }
 
+/// How a wall waypoint's measurement picks its wall among the straight
+/// segments near the waypoint that pass the gates.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum WallAssociation {
+    /// The segment nearest the waypoint in the believed frame (the paper's
+    /// two nearest scan points).
+    Nearest,
+    /// The segment that implies the smallest pose correction for the pose
+    /// uncertainty (nearest neighbour in Mahalanobis distance): with the
+    /// pose off by about a corridor's width, the nearest segment is often
+    /// another wall.
+    Likeliest,
+}
+
 impl Default for WaypointParams {
     fn default() -> Self {
         Self {
@@ -606,6 +632,8 @@ impl Default for WaypointParams {
             wall_angle_gate: 0.5,
             wall_ahead_range: 100.0,
             max_robot_distance: 6.0,
+            max_pose_sigma: f64::INFINITY,
+            association: WallAssociation::Nearest,
             feedback_min_ess: 0.3,
             feedback_max_stages: 8,
             roughening: 0.2,

@@ -65,7 +65,7 @@ pub struct EvalLogArgs {
     #[arg(long, default_value_t = 5)]
     pub waypoints_per_course: usize,
     /// Path length between generated waypoints, metres.
-    #[arg(long, default_value_t = 4.0)]
+    #[arg(long, default_value_t = crate::waypoints::WaypointGenParams::default().spacing)]
     pub waypoint_spacing: f64,
     /// At most this many waypoints (0: along the whole replayed path).
     #[arg(long, default_value_t = 0)]

@@ -25,7 +25,8 @@ use crate::truth::CorrectedPose;
 /// How waypoints are placed along the corrected path.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct WaypointGenParams {
-    /// Least path length between two waypoints, metres.
+    /// Least path length between two waypoints, metres. Default 4.0 (the
+    /// `eval-log` default and the building suite's).
     pub spacing: f64,
     /// Accepted distances to the wall, metres.
     pub min_d: f64,
@@ -49,7 +50,7 @@ pub struct WaypointGenParams {
 impl Default for WaypointGenParams {
     fn default() -> Self {
         Self {
-            spacing: 8.0,
+            spacing: 4.0,
             min_d: 0.4,
             max_d: 2.0,
             segment_radius: 0.75,
