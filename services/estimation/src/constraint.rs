@@ -55,14 +55,11 @@ pub enum NoMeasurement {
     /// the waypoint's wall (the end of the corridor, a side passage): its
     /// distance would move the pose along the corridor by a wrong amount.
     WrongWall,
-    /// The self-position is too uncertain (beyond `max_pose_sigma`) to tell
-    /// the waypoint's wall from the others in the scan.
-    TooUncertain,
 }
 
 impl NoMeasurement {
     /// Every reason, in a fixed order (for counters).
-    pub const ALL: [NoMeasurement; 12] = [
+    pub const ALL: [NoMeasurement; 11] = [
         NoMeasurement::NoActiveWaypoint,
         NoMeasurement::NoConstraint,
         NoMeasurement::TooFar,
@@ -74,7 +71,6 @@ impl NoMeasurement {
         NoMeasurement::NotPerpendicular,
         NoMeasurement::Implausible,
         NoMeasurement::WrongWall,
-        NoMeasurement::TooUncertain,
     ];
     /// Position in [`NoMeasurement::ALL`].
     pub fn index(self) -> usize {
@@ -192,9 +188,6 @@ pub fn measure_with_heading<R: Rng + ?Sized>(
     }
     let pc = sanitize_cov(pose_cov);
     let sigma_max = largest_sigma(pc);
-    if sigma_max > p.max_pose_sigma {
-        return Err(NoMeasurement::TooUncertain);
-    }
     let radius = reach + p.search_margin + p.search_sigmas * sigma_max;
     let cand: Vec<Point2> = points
         .iter()
@@ -327,9 +320,6 @@ pub fn measure_wall_ahead<R: Rng + ?Sized>(
     let (n, d) = end_wall(corner, d_x, d_y, to_robot).ok_or(NoMeasurement::Ambiguous)?;
     let t = n.perp();
     let pc = sanitize_cov(pose_cov);
-    if largest_sigma(pc) > p.max_pose_sigma {
-        return Err(NoMeasurement::TooUncertain);
-    }
     let band = p.search_margin + p.search_sigmas * variance_along(pc, n).max(0.0).sqrt();
     let across = p.segment_radius + d_x.max(d_y);
     let foot = w - n.scale(d);
@@ -552,7 +542,10 @@ fn sanitize_cov(c: [[f64; 2]; 2]) -> [[f64; 2]; 2] {
     }
 }
 
-fn largest_sigma(c: [[f64; 2]; 2]) -> f64 {
+/// The largest standard deviation of a 2-D covariance (square root of its
+/// larger eigenvalue); 0 for a covariance that is not finite.
+pub fn largest_sigma(c: [[f64; 2]; 2]) -> f64 {
+    let c = sanitize_cov(c);
     let (a, b, d) = (c[0][0], c[0][1], c[1][1]);
     let tr = 0.5 * (a + d);
     let disc = (0.25 * (a - d) * (a - d) + b * b).sqrt();

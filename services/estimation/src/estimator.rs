@@ -282,6 +282,10 @@ pub struct Counters {
     pub wall_ahead_applied: u64,
     /// End walls ahead that the angle or plausibility gate rejected.
     pub wall_ahead_rejected: u64,
+    /// Measurements of the active waypoint not fed back into the pose
+    /// because it was too uncertain (`max_pose_sigma`; the wall ahead is
+    /// not measured then).
+    pub feedback_too_uncertain: u64,
     /// Waypoints reached.
     pub waypoints_reached: u64,
     /// Times the LOST flag was raised.
@@ -1114,9 +1118,16 @@ impl Estimator {
                 Err(_) => self.wp.predict(cov),
             }
         }
-        // 5. Mutual feedback into the pose filter.
+        // 5. Mutual feedback into the pose filter, while the pose is known
+        // well enough to tell the waypoint's wall from the others.
+        let certain =
+            constraint::largest_sigma(self.pose_cov_xy()) <= self.params.waypoint.max_pose_sigma;
+        if self.params.feedback && due && !certain && measurement.is_ok() {
+            self.counters.feedback_too_uncertain += 1;
+        }
         if self.params.feedback
             && due
+            && certain
             && let Ok(m) = &measurement
         {
             let fb = self.feedback(m, believed);
@@ -1128,7 +1139,7 @@ impl Estimator {
         }
         // 5b. The wall ahead of the next corner fixes the position along
         // the corridor that leads to it.
-        if self.params.feedback && due && self.params.waypoint.wall_ahead_range > 0.0 {
+        if self.params.feedback && due && certain && self.params.waypoint.wall_ahead_range > 0.0 {
             self.wall_ahead(&scan, active, measurement.is_ok(), &mut rep);
         }
         // 6. ESS-triggered resampling after a LIDAR correction; while LOST,

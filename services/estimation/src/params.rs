@@ -540,13 +540,27 @@ pub struct WaypointParams {
     /// No measurement while the believed robot is farther than this from the
     /// waypoint, metres. Default 6.0.
     pub max_robot_distance: f64,
-    /// No measurement while the self-position's largest standard deviation
-    /// exceeds this, metres ([`crate::NoMeasurement::TooUncertain`]). A
+    /// No feedback into the pose (the waypoint's own or the wall ahead)
+    /// while the self-position's largest standard deviation exceeds this,
+    /// metres (counted in `feedback_too_uncertain`; the waypoint filter
+    /// still takes the measurement, as with the feedback off). A
     /// wall tells which way the pose is wrong only while the pose is known
     /// well enough to tell which wall in the scan is the waypoint's; beyond
     /// that the nearest wall that passes the gates is a guess, and the
     /// feedback's resampling picks the particles whose headings agree with
-    /// the guess, collapsing the spread around it.
+    /// the guess, collapsing the spread around it. Default 5.0. In the
+    /// building suite (dead reckoning, waypoints every 4 m where a wall is
+    /// near, drive seed 1, 3 feedback seeds) the drives reach waypoints
+    /// 30-40 m off after 100 m without one; with no limit one such wall
+    /// took a 30 m sigma down to 0.2 m with the pose still 33 m off, and
+    /// feedback ON was worse than OFF in Acapulco (18.1 against 17.0 m) and
+    /// FHW (9.5 against 8.9 m). At 2 / 3 / 5 m neither is worse, at 10 m
+    /// FHW is again (9.45 m); 2-3 m give up part of the gains elsewhere
+    /// (Orebro 8.7 m with no limit, 9.4 / 9.6 / 8.7 m at 2 / 3 / 5 m;
+    /// Infinite Corridor 0.98 m, 1.48 / 1.09 / 1.05 m). Position feedback
+    /// only (`heading_feedback` off) in these figures. On the
+    /// Radish logs 5 m gives MIT 1.75 m, Intel 10.02 m (no limit: 1.82,
+    /// 10.06 m). The paper's course and the oblique worlds never come near it.
     pub max_pose_sigma: f64,
     /// Which of the straight segments near a wall waypoint that pass the
     /// gates is its wall.
@@ -571,14 +585,19 @@ pub struct WaypointParams {
     pub gate_floor: f64,
     /// Heading from walls (`paper+heading`): when the waypoint gives its
     /// wall's map direction (`wall_yaw`), the wall fitted in the scan also
-    /// measures the robot's heading, and the feedback applies a heading
-    /// Gaussian beside the position product of eq. 12. `false` is the
-    /// paper's feedback (`paper`: position only). Default false: the
-    /// position product already couples the heading through the wall's
-    /// lever arm, and on the Radish logs (dead reckoning, 3 seeds, waypoints
-    /// with `wall_yaw` from the map) the extra term did not pay: MIT CSAIL
-    /// 2.01 m average self-position error with `paper`, 2.58 m with
-    /// `paper+heading`; Intel 10.9 m and 10.6 m.
+    /// measures the robot's heading (the far side of a corridor too, half a
+    /// turn away), and the feedback applies a heading Gaussian beside the
+    /// position product of eq. 12. `false` is the paper's feedback
+    /// (`paper`: position only; a waypoint file without `wall_yaw` gets it
+    /// anyway). Default true: a robot without the paper's fibre-optic gyro
+    /// drifts in heading, and a wall 20 deg off in the believed frame puts
+    /// the measured waypoint in the wrong place. Measured at the defaults
+    /// (dead reckoning, 3 feedback seeds), `paper` against `paper+heading`:
+    /// building suite (drive seed 1) CSAIL 1.73 / 1.15 m, Infinite Corridor
+    /// 1.05 / 0.74 m, Orebro 8.72 / 7.21 m, Seattle 0.59 / 0.35 m, FHW
+    /// 8.85 / 8.27 m, Belgioioso 9.49 / 9.39 m, Freiburg 101 16.23 / 16.10 m
+    /// (both worse than OFF, 14.86 m); MIT CSAIL 1.75 / 1.96 m, Intel
+    /// 10.02 / 9.96 m.
     pub heading_feedback: bool,
     /// Standard deviation of a wall's heading measurement beyond what the
     /// line fit gives (`sqrt(12) rms / (length sqrt(inliers))`), radians.
@@ -632,14 +651,14 @@ impl Default for WaypointParams {
             wall_angle_gate: 0.5,
             wall_ahead_range: 100.0,
             max_robot_distance: 6.0,
-            max_pose_sigma: f64::INFINITY,
+            max_pose_sigma: 5.0,
             association: WallAssociation::Nearest,
             feedback_min_ess: 0.3,
             feedback_max_stages: 8,
             roughening: 0.2,
             gate_sigmas: 4.0,
             gate_floor: 0.5,
-            heading_feedback: false,
+            heading_feedback: true,
             heading_sigma: 0.02,
             heading_gate_floor: 0.1,
             heading_gate_max: 0.35,

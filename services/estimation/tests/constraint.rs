@@ -593,22 +593,3 @@ fn the_wall_ahead_of_a_corner_fixes_the_position_along_the_corridor() {
     );
     assert_eq!(tight.unwrap_err(), NoMeasurement::Implausible);
 }
-
-#[test]
-fn a_pose_too_uncertain_to_tell_the_walls_apart_gives_no_measurement() {
-    let world = World::default().wall(p(-20.0, 0.0), p(40.0, 0.0));
-    let truth = Pose2::new(8.0, 1.5, 0.0);
-    let pts = believed_points(&world, truth, truth, 0.0);
-    let wp = wall_wp(10.0, 1.0, 1.0);
-    let params = WaypointParams {
-        max_pose_sigma: 3.0,
-        ..WaypointParams::default()
-    };
-    // Two metres of pose sigma: measured.
-    assert!(measure(&pts, &wp, truth.position(), BIG, &params, &mut rng(1)).is_ok());
-    // Four (largest axis): the wall in the scan may be any of the walls
-    // within twelve metres.
-    let wide = [[1.0, 0.0], [0.0, 16.0]];
-    let r = measure(&pts, &wp, truth.position(), wide, &params, &mut rng(1));
-    assert_eq!(r.unwrap_err(), NoMeasurement::TooUncertain);
-}

@@ -500,3 +500,38 @@ fn resume_and_skip_advance_the_course() {
     assert_eq!(est.waypoints()[2].status, WaypointStatus::Skipped);
     assert_eq!(est.resume_at(10), 3);
 }
+
+#[test]
+fn a_pose_too_uncertain_to_tell_the_walls_apart_is_not_fed_back() {
+    // A corridor wall waypoint 1 m from the wall y = 0, the robot beside it
+    // and the belief exact: only the spread differs.
+    let world = World::default()
+        .wall(p(-10.0, 0.0), p(30.0, 0.0))
+        .wall(p(-10.0, 3.0), p(30.0, 3.0));
+    let wp = Waypoint {
+        position: p(10.0, 1.0),
+        constraint: Constraint::Wall { d: 1.0 },
+        wall_yaw: None,
+        corner_yaws: None,
+    };
+    let run = |sxy: f64| {
+        let params = EstimatorParams::default();
+        let mut est = dr(params, vec![wp], Pose2::new(9.0, 1.0, 0.0), sxy);
+        let mut r = rng(2);
+        for k in 0..4u64 {
+            let t = k * 25_000_000;
+            est.on_odom(&odom(t, Pose2::new(0.0, 0.0, 0.0)));
+            est.on_scan(&world.scan(Pose2::new(9.0, 1.0, 0.0), &ScanCfg::default(), &mut r, t));
+        }
+        est.counters()
+    };
+    let sure = run(1.0);
+    assert!(sure.feedback_applied > 0, "{sure:?}");
+    assert_eq!(sure.feedback_too_uncertain, 0);
+    // Beyond `max_pose_sigma` (5 m) the wall in the scan may be any wall of
+    // the building: measured for the waypoint filter, never fed back.
+    let lost = run(6.0);
+    assert!(lost.measurements > 0, "{lost:?}");
+    assert_eq!(lost.feedback_applied, 0, "{lost:?}");
+    assert!(lost.feedback_too_uncertain > 0);
+}

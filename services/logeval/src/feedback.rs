@@ -49,8 +49,8 @@ pub fn feedback_comparison_of(
     let mut per: [Vec<Vec<WaypointError>>; 2] = [vec![Vec::new(); n], vec![Vec::new(); n]];
     let mut fb_applied = 0.0;
     // Per ON run: (implausible walls, heading applied, heading rejected,
-    // crossing walls).
-    let mut gates = (0.0, 0.0, 0.0, 0.0);
+    // crossing walls, too uncertain to feed back).
+    let mut gates = (0.0, 0.0, 0.0, 0.0, 0.0);
     let mut cpu = (0.0, 0usize);
     let runs = courses.len() * seeds;
     for (k, feedback) in [false, true].into_iter().enumerate() {
@@ -87,6 +87,7 @@ pub fn feedback_comparison_of(
                     gates.3 += c.no_measurement[mfnav_estimation::NoMeasurement::WrongWall.index()]
                         as f64
                         / runs as f64;
+                    gates.4 += c.feedback_too_uncertain as f64 / runs as f64;
                     cpu.0 += run.replay.cpu_s;
                     cpu.1 += run.replay.scans;
                 }
@@ -126,6 +127,7 @@ pub fn feedback_comparison_of(
         feedback_applied: fb_applied,
         implausible_rejected: gates.0,
         wrong_wall_rejected: gates.3,
+        too_uncertain: gates.4,
         heading_applied: gates.1,
         heading_rejected: gates.2,
         on_cpu_ms_per_scan: 1e3 * cpu.0 / cpu.1.max(1) as f64,

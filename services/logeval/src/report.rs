@@ -116,6 +116,9 @@ pub struct FeedbackComparison {
     /// Cycles per ON run (mean) whose only walls near the waypoint crossed
     /// its `wall_yaw` (the wall-direction gate, `wall_angle_gate`).
     pub wrong_wall_rejected: f64,
+    /// Measurements per ON run (mean) not fed back because the pose was
+    /// too uncertain (`max_pose_sigma`).
+    pub too_uncertain: f64,
     /// Heading measurements applied per ON run (`paper+heading` only).
     pub heading_applied: f64,
     /// Heading measurements the heading gates rejected per ON run.
@@ -356,11 +359,12 @@ fn print_feedback(f: &FeedbackComparison) {
         f.on_waypoint_avg.1
     );
     println!(
-        "{:.1} feedback corrections per ON run, {:.3} ms CPU per scan; per ON run the gates rejected {:.1} implausible walls and {:.1} crossing walls; heading measurements {:.1} applied, {:.1} rejected",
+        "{:.1} feedback corrections per ON run, {:.3} ms CPU per scan; per ON run the gates rejected {:.1} implausible walls and {:.1} crossing walls, {:.1} measurements were not fed back (pose too uncertain); heading measurements {:.1} applied, {:.1} rejected",
         f.feedback_applied,
         f.on_cpu_ms_per_scan,
         f.implausible_rejected,
         f.wrong_wall_rejected,
+        f.too_uncertain,
         f.heading_applied,
         f.heading_rejected
     );

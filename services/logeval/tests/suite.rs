@@ -45,7 +45,8 @@ fn a_simulated_drive_through_a_building_holds_with_the_defaults() {
         );
         // The waypoint feedback in dead reckoning: measured in every
         // building of this run, and where corridors give straight walls
-        // (Seattle, Orebro: 5.95 -> 1.87 m and 18.9 -> 9.4 m with 3 seeds)
+        // (Seattle, Orebro: 2.63 -> 0.35 m and 9.49 -> 7.21 m on drive seed
+        // 1 with 3 feedback seeds; 2.31 -> 0.32 m, 8.65 -> 2.61 m here)
         // it must win clearly.
         let (off, on) = row.feedback.expect("feedback figures");
         eprintln!("{b}: feedback OFF {off:.2} m, ON {on:.2} m");
