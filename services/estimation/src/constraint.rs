@@ -18,7 +18,7 @@
 //! All geometry here is in the *believed* map frame: the scan is transformed
 //! with the current pose estimate.
 
-use crate::params::{WallAssociation, WaypointParams};
+use crate::params::WaypointParams;
 use mfnav_geom::Point2;
 use mfnav_world::{Constraint, Waypoint};
 use rand::{Rng, RngExt};
@@ -218,29 +218,25 @@ pub fn measure_with_heading<R: Rng + ?Sized>(
                     return Err(NoMeasurement::WrongWall);
                 }
             }
-            // Every candidate that passes the gate, nearest first, with its
-            // squared Mahalanobis shift.
-            let passing = lines.into_iter().filter_map(|line| {
+            for line in lines {
                 let s = line.signed_distance(w);
                 let foot = w - line.normal.scale(s);
                 let measured = foot + line.normal.scale(d);
                 let n = line.normal;
                 // One constrained direction: the shift along the normal.
                 let r = n.dot(measured - w);
-                let m2 = r * r / variance_along(gate_cov, n);
-                (m2 <= p.gate_sigmas * p.gate_sigmas).then_some((m2, line, foot, measured))
-            });
-            let chosen = match p.association {
-                WallAssociation::Nearest => passing.take(1).next(),
-                WallAssociation::Likeliest => passing.min_by(|a, b| a.0.total_cmp(&b.0)),
-            };
-            let (_, line, foot, measured) = chosen.ok_or(NoMeasurement::Implausible)?;
-            Ok(WallMeasurement {
-                measured,
-                foot,
-                constraints: vec![WallConstraint { line, d }],
-                information: wall_information(line.normal, sigma2),
-            })
+                let var = variance_along(gate_cov, n);
+                if r * r > p.gate_sigmas * p.gate_sigmas * var {
+                    continue;
+                }
+                return Ok(WallMeasurement {
+                    measured,
+                    foot,
+                    constraints: vec![WallConstraint { line, d }],
+                    information: wall_information(n, sigma2),
+                });
+            }
+            Err(NoMeasurement::Implausible)
         }
         Constraint::Corner { d_x, d_y } => {
             let (lines, err) = candidate_lines(&cand, w, robot, p, rng, 4);

@@ -73,7 +73,7 @@ pub use estimator::{
 pub use field::{BeamSet, LikelihoodField};
 pub use params::{
     BeamCombination, EstimatorParams, GnssParams, HealthParams, LikelihoodParams, Mode,
-    MotionParams, PoseFilterParams, Profile, WallAssociation, WaypointParams,
+    MotionParams, PoseFilterParams, Profile, WaypointParams,
 };
 pub use pose_filter::{OdomScale, PoseFilter, PoseParticle, ProgressiveOutcome, ResampleOutcome};
 pub use stamps::{StampGuard, StampVerdict, TimeParams};

@@ -562,9 +562,6 @@ pub struct WaypointParams {
     /// Radish logs 5 m gives MIT 1.75 m, Intel 10.02 m (no limit: 1.82,
     /// 10.06 m). The paper's course and the oblique worlds never come near it.
     pub max_pose_sigma: f64,
-    /// Which of the straight segments near a wall waypoint that pass the
-    /// gates is its wall.
-    pub association: WallAssociation,
     /// The feedback re-weighting is applied in tempered stages when in one
     /// step it would leave an effective sample size below this fraction of
     /// the particles (progressive correction). Default 0.3.
@@ -617,21 +614,6 @@ pub struct WaypointParams {
     pub heading_gate_max: f64,
 }
 
-/// How a wall waypoint's measurement picks its wall among the straight
-/// segments near the waypoint that pass the gates.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum WallAssociation {
-    /// The segment nearest the waypoint in the believed frame (the paper's
-    /// two nearest scan points).
-    Nearest,
-    /// The segment that implies the smallest pose correction for the pose
-    /// uncertainty (nearest neighbour in Mahalanobis distance): with the
-    /// pose off by about a corridor's width, the nearest segment is often
-    /// another wall.
-    Likeliest,
-}
-
 impl Default for WaypointParams {
     fn default() -> Self {
         Self {
@@ -652,7 +634,6 @@ impl Default for WaypointParams {
             wall_ahead_range: 100.0,
             max_robot_distance: 6.0,
             max_pose_sigma: 5.0,
-            association: WallAssociation::Nearest,
             feedback_min_ess: 0.3,
             feedback_max_stages: 8,
             roughening: 0.2,
