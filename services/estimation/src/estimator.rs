@@ -1120,16 +1120,14 @@ impl Estimator {
         }
         // 5. Mutual feedback into the pose filter, while the pose is known
         // well enough to tell the waypoint's wall from the others.
+        let feedback_due = self.params.feedback && due;
         let certain =
             constraint::largest_sigma(self.pose_cov_xy()) <= self.params.waypoint.max_pose_sigma;
-        if self.params.feedback && due && !certain && measurement.is_ok() {
+        if feedback_due && !certain && measurement.is_ok() {
             self.counters.feedback_too_uncertain += 1;
         }
-        if self.params.feedback
-            && due
-            && certain
-            && let Ok(m) = &measurement
-        {
+        let feed_back = feedback_due && certain;
+        if feed_back && let Ok(m) = &measurement {
             let fb = self.feedback(m, believed);
             self.carry_pose_shift(fb.shift);
             rep.feedback = Some(fb);
@@ -1139,7 +1137,7 @@ impl Estimator {
         }
         // 5b. The wall ahead of the next corner fixes the position along
         // the corridor that leads to it.
-        if self.params.feedback && due && certain && self.params.waypoint.wall_ahead_range > 0.0 {
+        if feed_back && self.params.waypoint.wall_ahead_range > 0.0 {
             self.wall_ahead(&scan, active, measurement.is_ok(), &mut rep);
         }
         // 6. ESS-triggered resampling after a LIDAR correction; while LOST,
