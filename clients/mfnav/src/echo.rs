@@ -24,6 +24,11 @@ pub struct EchoArgs {
     /// `covariance.0`, `waypoints.2.corrected`).
     #[arg(long = "field", value_name = "PATH")]
     fields: Vec<String>,
+    /// Add `received_ns`: this host's CLOCK_MONOTONIC when the sample was
+    /// taken from shared memory (two echoes of one topic, on the two ends
+    /// of a bridge, give the bridge's added latency per sequence number).
+    #[arg(long)]
+    receive_time: bool,
 }
 
 /// The value at a dotted `path` of `v` (`None` when there is none).
@@ -188,7 +193,11 @@ fn echo<M: Render>(stack: &Stack, args: &EchoArgs) -> anyhow::Result<()> {
             if *printed >= limit || bad_field.is_some() {
                 return;
             }
-            let v = m.render();
+            let received = mfnav_plumbing::monotonic_ns();
+            let mut v = m.render();
+            if args.receive_time {
+                v["received_ns"] = json!(received);
+            }
             if !args.fields.is_empty() {
                 match project(&v, &args.fields, args.json) {
                     Ok(line) => println!("{line}"),

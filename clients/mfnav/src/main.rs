@@ -9,6 +9,7 @@
 //! - `mfnav bench`: latency of the transports and of the pipeline.
 //! - `mfnav record` / `mfnav replay`: MCAP recordings of the topics.
 //! - `mfnav view`: a live Foxglove view (WebSocket) of a running stack.
+//! - `mfnav bridge`: chosen topics between the stack and Zenoh (other hosts).
 //! - `mfnav map build` / `mfnav eval-log`: real robot logs.
 //! - `mfnav faults`: the fault campaign.
 
@@ -57,6 +58,9 @@ enum Command {
     Replay(mfnav_recorder::ReplayArgs),
     /// Serve a live view of a stack to Foxglove (WebSocket protocol).
     View(mfnav_view::ViewArgs),
+    /// Forward chosen topics between this host's stack and Zenoh (operator
+    /// stations, processes on other computers).
+    Bridge(mfnav_bridge::BridgeArgs),
     /// Write a generated corridor world (the paper's course, the test loop).
     CourseGen(course_gen::CourseGenArgs),
     /// Maps from robot logs.
@@ -148,6 +152,9 @@ fn main() -> anyhow::Result<std::process::ExitCode> {
             mfnav_recorder::replay(args).map(|()| std::process::ExitCode::SUCCESS)
         }
         Command::View(args) => mfnav_view::view(args).map(|()| std::process::ExitCode::SUCCESS),
+        Command::Bridge(args) => {
+            mfnav_bridge::bridge(args).map(|()| std::process::ExitCode::SUCCESS)
+        }
         Command::CourseGen(args) => course_gen::run(args).map(|()| std::process::ExitCode::SUCCESS),
         Command::Map {
             command: MapCommand::Build(args),

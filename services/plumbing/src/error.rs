@@ -6,6 +6,10 @@ pub enum PlumbingError {
     /// The namespace cannot prefix service names.
     #[error(transparent)]
     Namespace(#[from] ipc_types::NamespaceError),
+    /// The iceoryx2 configuration file named by the environment could not
+    /// be used.
+    #[error("{0}")]
+    Config(String),
     /// The iceoryx2 node could not be created.
     #[error("cannot create the iceoryx2 node {node:?}: {reason}")]
     Node {

@@ -45,6 +45,34 @@ pub use wake::Wake;
 
 pub use ipc_types;
 
+/// Environment variable naming an iceoryx2 configuration file (TOML) that
+/// every process of a stack loads instead of iceoryx2's own search
+/// (`config/iceoryx2.toml`, the user's, `/etc`). Its `global.root-path` and
+/// `global.prefix` give a stack an iceoryx2 root of its own: two stacks (or
+/// the two ends of a bridge test) on one host then share no shared memory.
+pub const ICEORYX2_CONFIG_ENV: &str = "MFNAV_ICEORYX2_CONFIG";
+
+/// Loads the iceoryx2 configuration named by [`ICEORYX2_CONFIG_ENV`], once
+/// per process and before anything reads iceoryx2's global configuration
+/// (every port and listing of the plumbing calls it first). Without the
+/// variable iceoryx2 keeps its own search.
+fn load_iceoryx2_config() -> Result<(), PlumbingError> {
+    static LOADED: std::sync::OnceLock<Result<(), String>> = std::sync::OnceLock::new();
+    let loaded = LOADED.get_or_init(|| {
+        let Some(path) = std::env::var_os(ICEORYX2_CONFIG_ENV) else {
+            return Ok(());
+        };
+        let shown = std::path::Path::new(&path).display().to_string();
+        use iceoryx2::prelude::{FilePath, SemanticString as _};
+        let file = FilePath::new(path.as_encoded_bytes())
+            .map_err(|e| format!("{ICEORYX2_CONFIG_ENV}={shown}: not a usable path ({e:?})"))?;
+        iceoryx2::config::Config::setup_global_config_from_file(&file)
+            .map(|_| ())
+            .map_err(|e| format!("{ICEORYX2_CONFIG_ENV}={shown}: cannot load it as an iceoryx2 configuration ({e:?})"))
+    });
+    loaded.clone().map_err(PlumbingError::Config)
+}
+
 /// iceoryx2 logs its own notices (e.g. that no iceoryx2 config file exists,
 /// which is expected: the defaults are used) at warning level on every node;
 /// keep only its errors unless `IOX2_LOG_LEVEL` asks for more.

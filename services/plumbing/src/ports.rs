@@ -34,6 +34,7 @@ impl Stack {
     pub fn open(namespace: &str, node_name: &str) -> Result<Self, PlumbingError> {
         validate_namespace(namespace)?;
         crate::quiet_iceoryx2();
+        crate::load_iceoryx2_config()?;
         let name = NodeName::new(node_name).map_err(|e| PlumbingError::Node {
             node: node_name.to_string(),
             reason: format!("{e:?}"),
@@ -249,6 +250,7 @@ fn existing_type_name(name: &ServiceName) -> Option<String> {
 /// Names of all services that currently exist in `namespace` (both messaging
 /// patterns; a name appears once per pattern).
 pub fn list_services(namespace: &str) -> Result<Vec<String>, PlumbingError> {
+    crate::load_iceoryx2_config()?;
     let prefix = format!("{namespace}/");
     let mut names = Vec::new();
     <ipc::Service as iceoryx2::service::Service>::list(Config::global_config(), |s| {

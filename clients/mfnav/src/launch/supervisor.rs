@@ -123,12 +123,16 @@ pub const BUILTIN_PROCESSES: &[&str] = &[
     "mfnav-sim-driver",
     VIEW_PROCESS,
     RECORD_PROCESS,
+    BRIDGE_PROCESS,
 ];
 
 /// The live view, as a process of a stack (`mfnav up --view`).
 const VIEW_PROCESS: &str = "mfnav-view";
 /// The recorder, as a process of a stack (`mfnav up --record`).
 const RECORD_PROCESS: &str = "mfnav-record";
+/// The Zenoh bridge, as a process of a stack (a descriptor's
+/// `binary = "mfnav-bridge"`).
+const BRIDGE_PROCESS: &str = "mfnav-bridge";
 
 /// A process that only watches the stack (the view, the recorder): it
 /// subscribes to every topic the stack publishes, so it starts before the
@@ -229,6 +233,7 @@ pub fn run_builtin(name: &str, args: Vec<std::ffi::OsString>) -> anyhow::Result<
         "mfnav-sim-driver" => mfnav_drivers::sim_driver::run_from(argv),
         VIEW_PROCESS => mfnav_view::run_from(argv),
         RECORD_PROCESS => mfnav_recorder::run_from(argv),
+        BRIDGE_PROCESS => mfnav_bridge::run_from(argv),
         other => anyhow::bail!(
             "{other}: not a process mfnav carries ({})",
             BUILTIN_PROCESSES.join(", ")

@@ -1,0 +1,122 @@
+//! iceoryx2 -> Zenoh: one forwarder per topic sent out.
+//!
+//! A forwarder is an ordinary subscriber of the stack (the topic's
+//! overwrite-oldest buffer: a stalled bridge loses its own oldest samples,
+//! the stack's publisher never waits) and a Zenoh publisher with congestion
+//! control `Drop`: when a link cannot take more, Zenoh drops the sample after
+//! at most the configured wait instead of blocking the loop, and the next
+//! sample is the newest one. So neither a slow network nor a dead peer can
+//! slow the local stack.
+
+use crate::rate::RateLimit;
+use crate::wire::{TypeTag, key_expr};
+use ipc_types::Message;
+use mfnav_plumbing::{PlumbingError, Stack, Subscriber, WaitLoop, Wake, monotonic_ns};
+use std::cell::Cell;
+use zenoh::Wait as _;
+use zenoh::qos::CongestionControl;
+
+/// Counters of one topic sent out.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
+pub struct OutCounts {
+    /// Samples handed to Zenoh.
+    pub sent: u64,
+    /// Samples left out by the rate limit.
+    pub rate_limited: u64,
+    /// Samples Zenoh refused (session closing).
+    pub failed: u64,
+    /// Malformed samples of the local stack, dropped (they fail `validate`).
+    pub malformed: u64,
+}
+
+/// A topic sent out, whatever its message type.
+pub trait Outgoing {
+    /// The topic's name.
+    fn topic(&self) -> &'static str;
+    /// Adds the subscriber to the wait loop (with its wake-up strategy);
+    /// returns its input index.
+    fn attach<'a>(&'a self, waits: &mut WaitLoop<'a>) -> usize;
+    /// Forwards every sample that has come in (those the rate limit lets through).
+    fn pump(&self) -> Result<(), PlumbingError>;
+    /// The counters so far.
+    fn counts(&self) -> OutCounts;
+}
+
+/// The forwarder of message type `M`.
+pub struct Forwarder<M: Message> {
+    sub: Subscriber<M>,
+    publisher: zenoh::pubsub::Publisher<'static>,
+    tag: String,
+    limit: Cell<RateLimit>,
+    wake: Wake,
+    counts: Cell<OutCounts>,
+}
+
+impl<M: Message> Forwarder<M> {
+    /// Subscribes to `M`'s topic in `stack` and declares its Zenoh publisher.
+    pub fn new(
+        stack: &Stack,
+        session: &zenoh::Session,
+        max_rate_hz: Option<f64>,
+        wake: Wake,
+    ) -> anyhow::Result<Self> {
+        let sub = stack.subscriber::<M>()?;
+        let key = key_expr(stack.namespace(), M::TOPIC);
+        let publisher = session
+            .declare_publisher(key.clone())
+            .congestion_control(CongestionControl::Drop)
+            // One sample per message, not batched: latency over throughput.
+            .express(true)
+            .wait()
+            .map_err(|e| anyhow::anyhow!("cannot declare the Zenoh publisher {key}: {e}"))?;
+        Ok(Self {
+            sub,
+            publisher,
+            tag: TypeTag::of::<M>().encode(),
+            limit: Cell::new(RateLimit::new(max_rate_hz)),
+            wake,
+            counts: Cell::new(OutCounts::default()),
+        })
+    }
+}
+
+impl<M: Message> Outgoing for Forwarder<M> {
+    fn topic(&self) -> &'static str {
+        M::TOPIC.as_str()
+    }
+
+    fn attach<'a>(&'a self, waits: &mut WaitLoop<'a>) -> usize {
+        waits.subscriber(&self.sub, None, self.wake)
+    }
+
+    fn pump(&self) -> Result<(), PlumbingError> {
+        let mut counts = self.counts.get();
+        let mut limit = self.limit.get();
+        self.sub.drain(|m| {
+            if !limit.admit(monotonic_ns()) {
+                counts.rate_limited += 1;
+                return;
+            }
+            let put = self
+                .publisher
+                .put(m.as_bytes().to_vec())
+                .attachment(self.tag.as_bytes().to_vec())
+                .wait();
+            match put {
+                Ok(()) => counts.sent += 1,
+                Err(e) => {
+                    counts.failed += 1;
+                    tracing::debug!(topic = M::TOPIC.as_str(), "Zenoh refused a sample: {e}");
+                }
+            }
+        })?;
+        counts.malformed = self.sub.dropped();
+        self.limit.set(limit);
+        self.counts.set(counts);
+        Ok(())
+    }
+
+    fn counts(&self) -> OutCounts {
+        self.counts.get()
+    }
+}
