@@ -82,6 +82,10 @@ pub struct BridgeArgs {
     /// Only read and check the descriptor, then exit.
     #[arg(long)]
     pub check: bool,
+    /// Print every topic's key and type tag (what a receiver in another
+    /// language must match), then exit.
+    #[arg(long)]
+    pub tags: bool,
 }
 
 /// `mfnav-bridge` as a process of a stack (a descriptor's `[[process]]`
@@ -159,6 +163,17 @@ pub fn resolve(args: &BridgeArgs) -> anyhow::Result<BridgeConfig> {
 
 /// Runs `mfnav bridge` until SIGINT/SIGTERM (or `--duration-s`).
 pub fn bridge(args: BridgeArgs) -> anyhow::Result<()> {
+    if args.tags {
+        let ns = args
+            .namespace
+            .as_deref()
+            .unwrap_or(ipc_types::DEFAULT_NAMESPACE);
+        for t in ipc_types::Topic::ALL {
+            let tag = with_message_type!(t, M => wire::TypeTag::of::<M>());
+            println!("{} {} {}", t, wire::key_expr(ns, t), tag.encode());
+        }
+        return Ok(());
+    }
     let config = resolve(&args)?;
     if args.check {
         println!(

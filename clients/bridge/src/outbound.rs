@@ -4,17 +4,20 @@
 //! overwrite-oldest buffer: a stalled bridge loses its own oldest samples,
 //! the stack's publisher never waits) and a Zenoh publisher with congestion
 //! control `Drop`: when a link cannot take more, Zenoh drops the sample after
-//! at most the configured wait instead of blocking the loop, and the next
-//! sample is the newest one. So neither a slow network nor a dead peer can
+//! at most its configured wait (1 ms) instead of blocking the loop, and the
+//! next sample is the newest one. Samples are batched only when the link
+//! pushes back (Zenoh's adaptive batching); sending each as its own batch
+//! (`express`) made the burst of one estimator cycle (pose, waypoints,
+//! status, command, truth) overflow the queue on a loaded 2-core machine. So neither a slow network nor a dead peer can
 //! slow the local stack.
 
 use crate::rate::RateLimit;
 use crate::wire::{TypeTag, key_expr};
-use ipc_types::Message;
+use ipc_types::{Message, Topic};
 use mfnav_plumbing::{PlumbingError, Stack, Subscriber, WaitLoop, Wake, monotonic_ns};
 use std::cell::Cell;
 use zenoh::Wait as _;
-use zenoh::qos::CongestionControl;
+use zenoh::qos::{CongestionControl, Priority};
 
 /// Counters of one topic sent out.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
@@ -65,8 +68,13 @@ impl<M: Message> Forwarder<M> {
         let publisher = session
             .declare_publisher(key.clone())
             .congestion_control(CongestionControl::Drop)
-            // One sample per message, not batched: latency over throughput.
-            .express(true)
+            // A particle set (311 KB, several batches) in its own, lowest,
+            // queue: it never holds up a scan or a pose behind it.
+            .priority(if M::TOPIC == Topic::Particles {
+                Priority::Background
+            } else {
+                Priority::Data
+            })
             .wait()
             .map_err(|e| anyhow::anyhow!("cannot declare the Zenoh publisher {key}: {e}"))?;
         Ok(Self {

@@ -6,8 +6,7 @@ use anyhow::Context as _;
 /// The Zenoh configuration the settings describe: Zenoh's defaults (or the
 /// named JSON5 file) with mode, endpoints, scouting and shared memory laid
 /// over them. Congested links drop instead of blocking (see
-/// [`crate::outbound`]); the wait before a drop is cut from Zenoh's 1 ms to
-/// 100 us so a cut link never holds the forwarding loop for long.
+/// [`crate::outbound`]).
 pub fn zenoh_config(s: &ZenohSettings) -> anyhow::Result<zenoh::Config> {
     let mut c = match &s.config {
         Some(path) => zenoh::Config::from_file(path)
@@ -29,10 +28,6 @@ pub fn zenoh_config(s: &ZenohSettings) -> anyhow::Result<zenoh::Config> {
         set("scouting/multicast/enabled", json(&on))?;
     }
     set("transport/shared_memory/enabled", json(&s.shared_memory))?;
-    set(
-        "transport/link/tx/queue/congestion_control/drop/wait_before_drop",
-        "100".to_string(),
-    )?;
     Ok(c)
 }
 
