@@ -412,7 +412,7 @@ impl TransportRun<'_> {
         let udp_port = ready.split_whitespace().nth(1).map(str::to_string);
         let ping_addr = match self.transport {
             Transport::UdsBincode => Some(sock.clone()),
-            Transport::UdpBincode => udp_port,
+            Transport::UdpBincode | Transport::ZenohTcp | Transport::ZenohShm => udp_port,
             _ => None,
         };
         let mut ping = spawn(

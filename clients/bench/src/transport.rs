@@ -30,6 +30,9 @@
 //!   copy (a `Vec` of the ranges or bytes) before the receive time is read.
 //! - `udp-bincode`: one loopback datagram per message, same encoding; only
 //!   for payloads whose encoding fits one datagram.
+//! - `zenoh-tcp` / `zenoh-shm`: a Zenoh put of the message's bytes and a
+//!   subscriber's channel, over a loopback TCP link; `zenoh-shm` with
+//!   Zenoh's shared-memory transport on (see `zenoh_link`).
 
 use crate::clock::now_ns;
 use crate::payload::{Blob1M, Blob64K, Payload, PayloadKind};
@@ -43,6 +46,7 @@ use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 mod periodic;
+mod zenoh_link;
 
 /// Largest UDP payload on IPv4 (65 535 minus the IP and UDP headers).
 pub const UDP_MAX_PAYLOAD: usize = 65_507;
@@ -72,26 +76,34 @@ pub enum Transport {
     UdsBincode,
     /// UDP loopback, bincode (payloads that fit one datagram).
     UdpBincode,
+    /// Zenoh over a loopback TCP link, the message's bytes.
+    ZenohTcp,
+    /// Zenoh with its shared-memory transport (payloads >= 3 KB in shared
+    /// memory, descriptors over the TCP link).
+    ZenohShm,
 }
 
 impl Transport {
     /// The transports of the periodic runs, in table order.
-    pub const PERIODIC: [Transport; 5] = [
+    pub const PERIODIC: [Transport; 6] = [
         Transport::PlumbingEvent,
         Transport::PlumbingPredictive,
         Transport::PlumbingAdaptive,
         Transport::PlumbingBusy,
         Transport::UdsBincode,
+        Transport::ZenohTcp,
     ];
 
     /// The transports of the ping-pong runs, in table order.
-    pub const ALL: [Transport; 6] = [
+    pub const ALL: [Transport; 8] = [
         Transport::PlumbingEvent,
         Transport::PlumbingBusy,
         Transport::Iceoryx2Event,
         Transport::Iceoryx2Busy,
         Transport::UdsBincode,
         Transport::UdpBincode,
+        Transport::ZenohTcp,
+        Transport::ZenohShm,
     ];
 
     /// Name in tables and JSON.
@@ -105,6 +117,8 @@ impl Transport {
             Transport::Iceoryx2Busy => "iceoryx2-busy",
             Transport::UdsBincode => "uds-bincode",
             Transport::UdpBincode => "udp-bincode",
+            Transport::ZenohTcp => "zenoh-tcp",
+            Transport::ZenohShm => "zenoh-shm",
         }
     }
 
@@ -117,6 +131,7 @@ impl Transport {
             Transport::PlumbingEvent | Transport::Iceoryx2Event => "event",
             Transport::PlumbingBusy | Transport::Iceoryx2Busy => "busy",
             Transport::UdsBincode | Transport::UdpBincode => "blocking-read",
+            Transport::ZenohTcp | Transport::ZenohShm => "zenoh-channel",
         }
     }
 
@@ -144,13 +159,16 @@ impl Transport {
 
     /// True for the shared-memory transports.
     pub fn zero_copy(self) -> bool {
-        !matches!(self, Transport::UdsBincode | Transport::UdpBincode)
+        !matches!(
+            self,
+            Transport::UdsBincode | Transport::UdpBincode | Transport::ZenohTcp
+        )
     }
 
     /// Bytes one message occupies on this transport: the shared-memory
-    /// sample, or the bincode encoding.
+    /// sample (Zenoh carries the same bytes), or the bincode encoding.
     pub fn payload_bytes(self, payload: PayloadKind) -> usize {
-        if self.zero_copy() {
+        if self.zero_copy() || self == Transport::ZenohTcp {
             payload.shm_bytes()
         } else {
             payload.wire_bytes()
@@ -302,6 +320,10 @@ fn dispatch<P: Payload>(args: &EndpointArgs) -> anyhow::Result<Recorded> {
         }
         Transport::UdpBincode => {
             let link = Udp::<P>::open(args)?;
+            drive(link, args, total)
+        }
+        Transport::ZenohTcp | Transport::ZenohShm => {
+            let link = zenoh_link::ZenohLink::<P>::open(args)?;
             drive(link, args, total)
         }
     }

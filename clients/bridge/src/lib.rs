@@ -222,7 +222,17 @@ pub fn bridge(args: BridgeArgs) -> anyhow::Result<()> {
     let stopped = incoming.stop();
     drop(forwarders);
     use zenoh::Wait as _;
-    let _ = session.close().wait();
+    // Zenoh waits up to 10 s for its links to close; a dead link (a cut
+    // cable) would hold the exit that long. The local side is already
+    // released (ports dropped), so give the close one second.
+    let (closed_tx, closed_rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let _ = session.close().wait();
+        let _ = closed_tx.send(());
+    });
+    if closed_rx.recv_timeout(Duration::from_secs(1)).is_err() {
+        tracing::info!("the Zenoh session did not close within 1 s (a dead link?); exiting");
+    }
     exit?;
     stopped
 }
@@ -237,7 +247,7 @@ fn serve(
 ) -> anyhow::Result<()> {
     let mut waits = WaitLoop::new();
     let inputs: Vec<usize> = forwarders.iter().map(|f| f.attach(&mut waits)).collect();
-    // A tick for the status lines and the duration limit.
+    // A tick for the status lines, the duration limit and signals.
     let tick = waits.timer(Duration::from_millis(100));
     let started = Instant::now();
     let mut last_report = Instant::now();
@@ -251,6 +261,13 @@ fn serve(
                 }
             }
             LoopEvent::Timer(t) if t == tick => {
+                // Zenoh starts some of its threads lazily, after the mask
+                // of `with_termination_signals_blocked` is lifted: a signal
+                // handled on one of them does not interrupt this thread's
+                // wait, so the handler's record is looked at here too.
+                if iceoryx2_bb_posix::signal::SignalHandler::termination_requested() {
+                    return Ok(Control::Stop);
+                }
                 if report_every.is_some_and(|every| last_report.elapsed() >= every) {
                     status(false);
                     last_report = Instant::now();

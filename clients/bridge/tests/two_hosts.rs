@@ -203,7 +203,10 @@ fn a_remote_host_gets_pose_and_scan_through_bridges_and_losing_it_leaves_the_sta
     let ns = unique_namespace("bridge");
     let dir = std::env::temp_dir().join(&ns);
     std::fs::create_dir_all(&dir).unwrap();
-    let net = match NetPair::create() {
+    // MFNAV_TEST_LOOPBACK=1 runs the loopback variant where namespaces work.
+    let net = match std::env::var_os("MFNAV_TEST_LOOPBACK").map_or_else(NetPair::create, |_| {
+        Err("MFNAV_TEST_LOOPBACK is set".into())
+    }) {
         Ok(n) => Some(n),
         Err(e) => {
             eprintln!(
@@ -248,7 +251,7 @@ fn a_remote_host_gets_pose_and_scan_through_bridges_and_losing_it_leaves_the_sta
         .args(["--listen", &endpoint, "--no-multicast", "--report-s", "0"]);
         c
     };
-    let _bridge_a = Child::spawn("bridge A", bridge_a_cmd()).unwrap();
+    let mut bridge_a = Child::spawn("bridge A", bridge_a_cmd()).unwrap();
     let bridge_b = || {
         let mut c = b.command(&mfnav);
         c.args(["bridge", "--namespace", &ns, "--in", "pose", "--in", "scan"])
@@ -400,6 +403,13 @@ fn a_remote_host_gets_pose_and_scan_through_bridges_and_losing_it_leaves_the_sta
         "loopback"
     };
     eprintln!("bridge test over {mode}:\n  {}", report.join("\n  "));
-    drop(remote);
+    // Both bridges end cleanly on SIGTERM (traffic flowing on A's side).
+    for (name, bridge) in [("bridge A", &mut bridge_a), ("bridge B", &mut remote)] {
+        let status = bridge.terminate(Duration::from_secs(5));
+        check(
+            status.success(),
+            format!("{name} did not end cleanly on SIGTERM: {status}"),
+        );
+    }
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }

@@ -20,6 +20,12 @@ pub(super) fn run<P: Payload>(args: &EndpointArgs, period: Duration) -> anyhow::
     match (args.role, args.transport) {
         (Role::Ping, Transport::UdsBincode) => send(Uds::<P>::open(args)?, period, total),
         (Role::Pong, Transport::UdsBincode) => receive_blocking(Uds::<P>::open(args)?, args),
+        (Role::Ping, Transport::ZenohTcp | Transport::ZenohShm) => {
+            send(zenoh_link::ZenohLink::<P>::open(args)?, period, total)
+        }
+        (Role::Pong, Transport::ZenohTcp | Transport::ZenohShm) => {
+            receive_blocking(zenoh_link::ZenohLink::<P>::open(args)?, args)
+        }
         (Role::Ping, t) if t.periodic_wake().is_some() => {
             send(PlumbingBusy::<P>::open(args)?, period, total)
         }
