@@ -173,6 +173,8 @@ fn quick_mode_writes_complete_and_sane_json() {
         "iceoryx2-busy",
         "uds-bincode",
         "udp-bincode",
+        "zenoh-tcp",
+        "zenoh-shm",
     ] {
         assert!(
             transports.iter().any(|e| e["name"] == name),
