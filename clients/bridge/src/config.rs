@@ -131,22 +131,11 @@ pub fn is_command(topic: Topic) -> bool {
 /// A descriptor that cannot be used, with where and why.
 #[derive(Debug, thiserror::Error)]
 pub enum ConfigError {
-    /// The file could not be read.
-    #[error("{path}: cannot read it: {source}")]
-    Read {
-        /// The file.
-        path: String,
-        /// The I/O error.
-        source: std::io::Error,
-    },
-    /// TOML syntax or an unknown/mistyped field (toml's message has the line).
-    #[error("{path}: {message}")]
-    Parse {
-        /// The file.
-        path: String,
-        /// toml's message.
-        message: String,
-    },
+    /// The file could not be read, or its TOML is malformed or has an
+    /// unknown or mistyped field (the project's one TOML loader; its
+    /// message names the file and the line).
+    #[error(transparent)]
+    Load(#[from] mfnav_config::ConfigError),
     /// A field's value is not usable.
     #[error("{path}: {field}: {message}")]
     Field {
@@ -210,12 +199,7 @@ impl RawConfig {
     /// Reads a descriptor file without checking it; a relative
     /// `zenoh.config` is resolved against the file's directory.
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
-        let shown = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
-            path: shown.clone(),
-            source,
-        })?;
-        let mut raw = Self::parse(&text, &shown)?;
+        let mut raw: Self = mfnav_config::load_toml(path)?;
         if let Some(c) = &mut raw.zenoh.config
             && c.is_relative()
         {
@@ -226,10 +210,7 @@ impl RawConfig {
 
     /// Parses a descriptor's text without checking it.
     pub fn parse(text: &str, origin: &str) -> Result<Self, ConfigError> {
-        toml::from_str(text).map_err(|e| ConfigError::Parse {
-            path: origin.to_string(),
-            message: e.to_string().trim_end().to_string(),
-        })
+        Ok(mfnav_config::parse_toml(text, origin)?)
     }
 }
 
