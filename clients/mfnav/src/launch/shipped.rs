@@ -20,9 +20,12 @@ macro_rules! ship {
 /// Every file of `deploy/` (path relative to it, content). A test checks
 /// that the list is the folder.
 pub const FILES: &[(&str, &[u8])] = &[
+    ship!("bridge/operator.toml"),
+    ship!("bridge/robot.toml"),
     ship!("config/stack.toml"),
     ship!("external-driver.toml"),
     ship!("external-lidar.toml"),
+    ship!("fmt-course-realtime-bridged.toml"),
     ship!("fmt-course-realtime.toml"),
     ship!("fmt-course.toml"),
     ship!("noise-profiles.toml"),
