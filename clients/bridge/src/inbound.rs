@@ -99,7 +99,7 @@ impl Inbox {
 /// the thread that publishes into the local stack.
 pub struct Incoming {
     inbox: Arc<Inbox>,
-    _subscribers: Vec<zenoh::pubsub::Subscriber<()>>,
+    subscribers: Vec<zenoh::pubsub::Subscriber<()>>,
     thread: Option<std::thread::JoinHandle<anyhow::Result<()>>>,
 }
 
@@ -167,7 +167,7 @@ impl Incoming {
         }
         Ok(Self {
             inbox,
-            _subscribers: subscribers,
+            subscribers,
             thread: Some(thread),
         })
     }
@@ -179,7 +179,7 @@ impl Incoming {
 
     /// Undeclares the subscribers, ends the thread and reports its result.
     pub fn stop(mut self) -> anyhow::Result<()> {
-        self._subscribers.clear();
+        self.subscribers.clear();
         self.inbox.stop();
         match self.thread.take().map(|t| t.join()) {
             Some(Ok(result)) => result,
@@ -200,8 +200,8 @@ impl Drop for Incoming {
 
 /// A local publisher of some topic, fed with received bytes.
 trait Republish {
-    /// Publishes `bytes` (a checked-length message) unless it fails
-    /// `validate`; `Ok(false)` when it did.
+    /// Publishes `bytes` (a message of the checked length) unless it fails
+    /// `validate`: the inner `Err` names why, and nothing was sent.
     fn republish(&self, bytes: &[u8]) -> Result<Result<(), String>, PlumbingError>;
 }
 
