@@ -215,6 +215,16 @@ impl RawConfig {
 }
 
 impl BridgeConfig {
+    /// The topics sent out, by name, in descriptor order.
+    pub fn out_topics(&self) -> Vec<&'static str> {
+        self.outgoing.iter().map(|o| o.topic.as_str()).collect()
+    }
+
+    /// The topics taken in, by name, in descriptor order.
+    pub fn in_topics(&self) -> Vec<&'static str> {
+        self.incoming.iter().map(|i| i.topic.as_str()).collect()
+    }
+
     /// Reads and checks a descriptor file.
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
         Self::check(RawConfig::load(path)?, &path.display().to_string())

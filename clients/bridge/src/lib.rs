@@ -179,16 +179,8 @@ pub fn bridge(args: BridgeArgs) -> anyhow::Result<()> {
         println!(
             "bridge of {:?}: out {:?}, in {:?}, zenoh {} (listen {:?}, connect {:?})",
             config.namespace,
-            config
-                .outgoing
-                .iter()
-                .map(|o| o.topic.as_str())
-                .collect::<Vec<_>>(),
-            config
-                .incoming
-                .iter()
-                .map(|i| i.topic.as_str())
-                .collect::<Vec<_>>(),
+            config.out_topics(),
+            config.in_topics(),
             config.zenoh.mode.as_str(),
             config.zenoh.listen,
             config.zenoh.connect
@@ -213,8 +205,8 @@ pub fn bridge(args: BridgeArgs) -> anyhow::Result<()> {
         namespace = %config.namespace,
         zid = %session.zid(),
         mode = config.zenoh.mode.as_str(),
-        out = ?config.outgoing.iter().map(|o| o.topic.as_str()).collect::<Vec<_>>(),
-        r#in = ?config.incoming.iter().map(|i| i.topic.as_str()).collect::<Vec<_>>(),
+        out = ?config.out_topics(),
+        r#in = ?config.in_topics(),
         "bridge up"
     );
 

@@ -49,7 +49,8 @@ pub trait Outgoing {
 pub struct Forwarder<M: Message> {
     sub: Subscriber<M>,
     publisher: zenoh::pubsub::Publisher<'static>,
-    tag: String,
+    /// The encoded type tag, built once: each sample's attachment shares it.
+    tag: zenoh::bytes::ZBytes,
     limit: Cell<RateLimit>,
     wake: Wake,
     counts: Cell<OutCounts>,
@@ -80,7 +81,7 @@ impl<M: Message> Forwarder<M> {
         Ok(Self {
             sub,
             publisher,
-            tag: TypeTag::of::<M>().encode(),
+            tag: TypeTag::of::<M>().encode().into(),
             limit: Cell::new(RateLimit::new(max_rate_hz)),
             wake,
             counts: Cell::new(OutCounts::default()),
@@ -108,7 +109,7 @@ impl<M: Message> Outgoing for Forwarder<M> {
             let put = self
                 .publisher
                 .put(m.as_bytes().to_vec())
-                .attachment(self.tag.as_bytes().to_vec())
+                .attachment(self.tag.clone())
                 .wait();
             match put {
                 Ok(()) => counts.sent += 1,
