@@ -155,8 +155,13 @@ fn dead_reckoning_predict(bencher: Bencher) {
 /// With `heading_and_wall_ahead`: the waypoint gives its wall's direction
 /// and the heading feedback is on (`paper+heading`), and a corner 19 m
 /// ahead has its end wall in the scan, so the wall-ahead feedback runs too.
-#[divan::bench(args = [false, true])]
-fn waypoint_measurement_and_feedback(bencher: Bencher, heading_and_wall_ahead: bool) {
+/// `N` is the self-position filter's particle count: the defaults' 5000 and
+/// the 2000 the cycle bound of the heading feedback is stated for.
+#[divan::bench(args = [false, true], consts = [2000, 5000])]
+fn waypoint_measurement_and_feedback<const N: usize>(
+    bencher: Bencher,
+    heading_and_wall_ahead: bool,
+) {
     // Wall along y = 0, waypoint 1 m from it, robot 2 m from it, a 1081-beam
     // scan of the wall; every cycle has a motion update, so feedback runs.
     let mut waypoints = vec![Waypoint {
@@ -166,6 +171,7 @@ fn waypoint_measurement_and_feedback(bencher: Bencher, heading_and_wall_ahead: b
         corner_yaws: None,
     }];
     let mut params = EstimatorParams::default();
+    params.pose.particles = N;
     if heading_and_wall_ahead {
         params.waypoint.heading_feedback = true;
         waypoints.push(Waypoint {

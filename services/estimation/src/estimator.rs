@@ -1350,10 +1350,12 @@ impl Estimator {
         let out = self.pose.correct_progressive(
             |p| {
                 let x = p.compose(pending);
+                // One sine and cosine per particle serve every line (what
+                // `transform_point` would compute again for each).
                 let (s, c) = x.yaw.sin_cos();
                 rel.iter()
                     .map(|(q, n, d)| {
-                        let qi = x.transform_point(*q);
+                        let qi = Point2::new(x.x + c * q.x - s * q.y, x.y + s * q.x + c * q.y);
                         let ni = Point2::new(c * n.x - s * n.y, s * n.x + c * n.y);
                         let r = ni.dot(w - qi) - d;
                         -0.5 * r * r / s2
@@ -1371,12 +1373,16 @@ impl Estimator {
         );
         let ess = out.ess_single_step;
         self.counters.injected += out.injected as u64;
-        let mut after = self.pose.mean();
-        if let Some(t) = m.free_direction() {
-            let drift = t.dot(after.position() - before.position());
-            self.pose.translate(t.scale(-drift));
-            after = self.pose.mean();
-        }
+        let after = match m.free_direction() {
+            Some(t) => {
+                // Only the position is needed before the translation: the
+                // full summary is formed once, after it.
+                let drift = t.dot(self.pose.mean_position() - before.position());
+                self.pose.translate(t.scale(-drift));
+                self.pose.mean()
+            }
+            None => self.pose.mean(),
+        };
         let shift = after.position() - before.position();
         FeedbackReport {
             shift,

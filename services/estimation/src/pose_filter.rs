@@ -420,20 +420,20 @@ impl PoseFilter {
         let mut remaining = 1.0f64;
         let target = min_ess_ratio.clamp(0.0, 1.0) * self.particles.len() as f64;
         let w0: Vec<f64> = self.particles.iter().map(|p| p.weight).collect();
-        let ess_with = |w0: &[f64], ll: &[f64], max: f64, beta: f64| {
-            let mut w: Vec<f64> = w0
-                .iter()
-                .zip(ll)
-                .map(|(w, l)| {
-                    if l.is_finite() {
-                        w * (beta * (l - max)).exp()
-                    } else {
-                        0.0
-                    }
-                })
-                .collect();
-            normalize(&mut w);
-            effective_sample_size(&w)
+        // The bisection evaluates this up to 31 times per stage: one buffer
+        // serves every evaluation.
+        let mut scratch = Vec::with_capacity(w0.len());
+        let mut ess_with = |w0: &[f64], ll: &[f64], max: f64, beta: f64| {
+            scratch.clear();
+            scratch.extend(w0.iter().zip(ll).map(|(w, l)| {
+                if l.is_finite() {
+                    w * (beta * (l - max)).exp()
+                } else {
+                    0.0
+                }
+            }));
+            normalize(&mut scratch);
+            effective_sample_size(&scratch)
         };
         let mut w_cur = w0;
         for stage in 0..max_stages.max(1) {
@@ -450,7 +450,15 @@ impl PoseFilter {
                 out.ess_single_step = ess_with(&w_cur, &ll, max, 1.0);
             }
             let last = stage + 1 == max_stages.max(1);
-            let beta = if last || ess_with(&w_cur, &ll, max, remaining) >= target {
+            // In the first stage all of the likelihood remains: its ESS is
+            // the single-step one just computed.
+            let all_remaining_fits = last
+                || if stage == 0 {
+                    out.ess_single_step >= target
+                } else {
+                    ess_with(&w_cur, &ll, max, remaining) >= target
+                };
+            let beta = if all_remaining_fits {
                 remaining
             } else {
                 let (mut lo, mut hi) = (0.0, remaining);
@@ -703,6 +711,30 @@ impl PoseFilter {
         self.summary().mean
     }
 
+    /// Position of the estimate ([`PoseFilter::summary`]'s mean). When the
+    /// summary is not cached and the estimate is the whole set's, only the
+    /// position sums are formed (no heading, no covariance): the same sums
+    /// in the same order as [`PoseFilter::summary`], so the same bits, at a
+    /// fraction of the cost.
+    pub fn mean_position(&self) -> Point2 {
+        if let Some(s) = self.summary.get() {
+            return s.mean.position();
+        }
+        if self.cluster_estimate {
+            return self.summary().mean.position();
+        }
+        let (mut x, mut y, mut w) = (0.0, 0.0, 0.0);
+        for p in &self.particles {
+            x += p.weight * p.pose.x;
+            y += p.weight * p.pose.y;
+            w += p.weight;
+        }
+        if w <= 0.0 || !w.is_finite() {
+            return Pose2::default().position();
+        }
+        Point2::new(x, y)
+    }
+
     /// Covariance of the estimate ([`PoseFilter::summary`]).
     pub fn covariance(&self) -> [[f64; 3]; 3] {
         self.summary().cov
@@ -903,6 +935,32 @@ mod tests {
                 .iter()
                 .all(|p| p.pose == Pose2::new(1.0, 2.0, 0.0))
         );
+    }
+
+    /// The feedback takes the position alone where it used to take the
+    /// whole summary: the figures of every seeded run stay the same only if
+    /// the bits do.
+    #[test]
+    fn mean_position_has_the_summarys_bits() {
+        for cluster in [false, true] {
+            let mut f = filter(700);
+            f.set_cluster_estimate(cluster);
+            f.init_gaussian(
+                Pose2::new(3.0, -1.0, 2.9),
+                [[0.4, 0.1, 0.0], [0.1, 0.2, 0.0], [0.0, 0.0, 0.3]],
+            );
+            f.predict_delta(Pose2::new(0.3, 0.01, 0.05));
+            f.reweight_log(|p| -0.5 * (p.x - 3.2).powi(2) / 0.05);
+            let fresh = f.mean_position();
+            let full = f.mean().position();
+            assert_eq!(
+                (fresh.x.to_bits(), fresh.y.to_bits()),
+                (full.x.to_bits(), full.y.to_bits()),
+                "cluster estimate {cluster}"
+            );
+            // And from the cache.
+            assert_eq!(f.mean_position(), full);
+        }
     }
 
     #[test]

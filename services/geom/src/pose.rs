@@ -5,7 +5,14 @@ use serde::{Deserialize, Serialize};
 /// Wraps an angle into `(-pi, pi]`.
 pub fn normalize_angle(a: f64) -> f64 {
     use std::f64::consts::PI;
-    let mut r = a % (2.0 * PI);
+    // `a % 2pi` is `a` itself (exactly) when |a| < 2pi; skipping the
+    // remainder there saves a libm `fmod` call in the filters' inner loops
+    // and gives the same bits.
+    let mut r = if a.abs() < 2.0 * PI {
+        a
+    } else {
+        a % (2.0 * PI)
+    };
     if r > PI {
         r -= 2.0 * PI;
     } else if r <= -PI {
@@ -236,6 +243,44 @@ mod tests {
         assert!((normalize_angle(3.0 * PI) - PI).abs() < 1e-12);
         assert!((normalize_angle(-PI) - PI).abs() < 1e-12);
         assert!((normalize_angle(0.25) - 0.25).abs() < 1e-15);
+    }
+
+    /// The shortcut for |a| < 2pi must give the bits the plain remainder
+    /// gives: every seeded run's figures depend on it.
+    #[test]
+    fn normalize_angle_shortcut_gives_the_remainders_bits() {
+        use std::f64::consts::PI;
+        let plain = |a: f64| {
+            let mut r = a % (2.0 * PI);
+            if r > PI {
+                r -= 2.0 * PI;
+            } else if r <= -PI {
+                r += 2.0 * PI;
+            }
+            r
+        };
+        let tau = 2.0 * PI;
+        let mut edges = vec![
+            0.0,
+            -0.0,
+            PI,
+            -PI,
+            tau,
+            -tau,
+            f64::from_bits(tau.to_bits() - 1),
+            -f64::from_bits(tau.to_bits() - 1),
+            f64::from_bits(tau.to_bits() + 1),
+            1e-300,
+            7.0 * PI,
+            -1e6,
+        ];
+        // A deterministic sweep of [-4pi, 4pi].
+        edges.extend((0..20_001).map(|k| -2.0 * tau + 4.0 * tau * k as f64 / 20_000.0));
+        for a in edges {
+            assert_eq!(normalize_angle(a).to_bits(), plain(a).to_bits(), "{a:e}");
+        }
+        assert!(normalize_angle(f64::NAN).is_nan());
+        assert!(normalize_angle(f64::INFINITY).is_nan());
     }
 }
 
