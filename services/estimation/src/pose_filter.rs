@@ -420,21 +420,9 @@ impl PoseFilter {
         let mut remaining = 1.0f64;
         let target = min_ess_ratio.clamp(0.0, 1.0) * self.particles.len() as f64;
         let w0: Vec<f64> = self.particles.iter().map(|p| p.weight).collect();
-        // The bisection evaluates this up to 31 times per stage: one buffer
-        // serves every evaluation.
+        // The bisection evaluates the tempered weights up to 31 times per
+        // stage: one buffer serves every evaluation.
         let mut scratch = Vec::with_capacity(w0.len());
-        let mut ess_with = |w0: &[f64], ll: &[f64], max: f64, beta: f64| {
-            scratch.clear();
-            scratch.extend(w0.iter().zip(ll).map(|(w, l)| {
-                if l.is_finite() {
-                    w * (beta * (l - max)).exp()
-                } else {
-                    0.0
-                }
-            }));
-            normalize(&mut scratch);
-            effective_sample_size(&scratch)
-        };
         let mut w_cur = w0;
         for stage in 0..max_stages.max(1) {
             let ll: Vec<f64> = self.particles.iter().map(|p| loglik(p.pose)).collect();
@@ -447,7 +435,7 @@ impl PoseFilter {
                 break;
             }
             if stage == 0 {
-                out.ess_single_step = ess_with(&w_cur, &ll, max, 1.0);
+                out.ess_single_step = tempered_ess(&mut scratch, &w_cur, &ll, max, 1.0);
             }
             let last = stage + 1 == max_stages.max(1);
             // In the first stage all of the likelihood remains: its ESS is
@@ -456,7 +444,7 @@ impl PoseFilter {
                 || if stage == 0 {
                     out.ess_single_step >= target
                 } else {
-                    ess_with(&w_cur, &ll, max, remaining) >= target
+                    tempered_ess(&mut scratch, &w_cur, &ll, max, remaining) >= target
                 };
             let beta = if all_remaining_fits {
                 remaining
@@ -464,7 +452,7 @@ impl PoseFilter {
                 let (mut lo, mut hi) = (0.0, remaining);
                 for _ in 0..30 {
                     let mid = 0.5 * (lo + hi);
-                    if ess_with(&w_cur, &ll, max, mid) >= target {
+                    if tempered_ess(&mut scratch, &w_cur, &ll, max, mid) >= target {
                         lo = mid;
                     } else {
                         hi = mid;
@@ -472,8 +460,18 @@ impl PoseFilter {
                 }
                 lo.max(remaining * 1e-3)
             };
-            let scaled: Vec<f64> = ll.iter().map(|l| beta * l).collect();
-            self.apply_log(&scaled);
+            if stage == 0 && all_remaining_fits {
+                // The whole likelihood in one step: the buffer holds the
+                // single-step weights, `w0 exp(ll - max)` normalised, which
+                // are the bits `apply_log(ll)` would compute again.
+                self.changed();
+                for (p, w) in self.particles.iter_mut().zip(&scratch) {
+                    p.weight = *w;
+                }
+            } else {
+                let scaled: Vec<f64> = ll.iter().map(|l| beta * l).collect();
+                self.apply_log(&scaled);
+            }
             let r = self.resample();
             out.injected += r.injected;
             out.stages = stage + 1;
@@ -823,6 +821,54 @@ impl PoseFilter {
     }
 }
 
+/// The effective sample size of the weights `w0 exp(beta (ll - max))`,
+/// normalised into `buf` (left there); a non-finite log-likelihood weighs 0.
+fn tempered_ess(buf: &mut Vec<f64>, w0: &[f64], ll: &[f64], max: f64, beta: f64) -> f64 {
+    buf.clear();
+    buf.extend(w0.iter().zip(ll).map(|(w, l)| {
+        if l.is_finite() {
+            w * (beta * (l - max)).exp()
+        } else {
+            0.0
+        }
+    }));
+    normalize(buf);
+    effective_sample_size(buf)
+}
+
+/// The sine and cosine of the last heading asked for, kept. After a
+/// resampling the particles come in runs of copies (low-variance resampling
+/// returns the indices in order) and a roughening moves only positions, so
+/// a pass over the set mostly asks for the heading of the particle before:
+/// the result is reused, the same bits without a libm call.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct LastSinCos {
+    yaw: u64,
+    sin: f64,
+    cos: f64,
+}
+
+impl LastSinCos {
+    pub(crate) fn new() -> Self {
+        let (sin, cos) = f64::NAN.sin_cos();
+        LastSinCos {
+            yaw: f64::NAN.to_bits(),
+            sin,
+            cos,
+        }
+    }
+
+    /// `yaw.sin_cos()`.
+    pub(crate) fn of(&mut self, yaw: f64) -> (f64, f64) {
+        // Compared as bits: 0.0 and -0.0 have different sines' signs.
+        if yaw.to_bits() != self.yaw {
+            (self.sin, self.cos) = yaw.sin_cos();
+            self.yaw = yaw.to_bits();
+        }
+        (self.sin, self.cos)
+    }
+}
+
 /// Mean and covariance of the particles `members` (all when empty).
 fn summarize(particles: &[PoseParticle], members: &[usize]) -> Summary {
     let all: Vec<usize>;
@@ -834,11 +880,12 @@ fn summarize(particles: &[PoseParticle], members: &[usize]) -> Summary {
         members
     };
     let (mut x, mut y, mut s, mut c, mut w) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    let mut sin_cos = LastSinCos::new();
     for &i in members {
         let p = &particles[i];
         x += p.weight * p.pose.x;
         y += p.weight * p.pose.y;
-        let (ps, pc) = p.pose.yaw.sin_cos();
+        let (ps, pc) = sin_cos.of(p.pose.yaw);
         s += p.weight * ps;
         c += p.weight * pc;
         w += p.weight;
@@ -856,13 +903,19 @@ fn summarize(particles: &[PoseParticle], members: &[usize]) -> Summary {
     let norm = if whole_set { 1.0 } else { w };
     let m = Pose2::new(x / norm, y / norm, s.atan2(c));
     let mut cov = Matrix3::zeros();
+    // The heading's deviation, kept for runs of copies like the sines.
+    let mut last_yaw: Option<(u64, f64)> = None;
     for &i in members {
         let p = &particles[i];
-        let d = Vector3::new(
-            p.pose.x - m.x,
-            p.pose.y - m.y,
-            normalize_angle(p.pose.yaw - m.yaw),
-        );
+        let dyaw = match last_yaw {
+            Some((bits, d)) if bits == p.pose.yaw.to_bits() => d,
+            _ => {
+                let d = normalize_angle(p.pose.yaw - m.yaw);
+                last_yaw = Some((p.pose.yaw.to_bits(), d));
+                d
+            }
+        };
+        let d = Vector3::new(p.pose.x - m.x, p.pose.y - m.y, dyaw);
         cov += (p.weight / norm) * d * d.transpose();
     }
     let mut out = [[0.0; 3]; 3];

@@ -18,5 +18,5 @@ mod pose;
 mod scan;
 
 pub use gaussian::{Gaussian2, GaussianError};
-pub use pose::{ParsePoseError, Point2, Pose2, Twist, normalize_angle};
+pub use pose::{Frame2, ParsePoseError, Point2, Pose2, Twist, normalize_angle};
 pub use scan::{OdomSample, Scan, ScanView};

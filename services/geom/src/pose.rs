@@ -143,8 +143,18 @@ impl Pose2 {
     }
     /// Maps a point from this pose's frame into the parent frame.
     pub fn transform_point(self, p: Point2) -> Point2 {
-        let (s, c) = self.yaw.sin_cos();
-        Point2::new(self.x + c * p.x - s * p.y, self.y + s * p.x + c * p.y)
+        self.frame().transform_point(p)
+    }
+    /// This pose with the sine and cosine of its heading computed once, to
+    /// map many points ([`Frame2::transform_point`]).
+    pub fn frame(self) -> Frame2 {
+        let (sin, cos) = self.yaw.sin_cos();
+        Frame2 {
+            x: self.x,
+            y: self.y,
+            sin,
+            cos,
+        }
     }
     /// Maps a point from the parent frame into this pose's frame.
     pub fn inverse_transform_point(self, p: Point2) -> Point2 {
@@ -281,6 +291,26 @@ mod tests {
         }
         assert!(normalize_angle(f64::NAN).is_nan());
         assert!(normalize_angle(f64::INFINITY).is_nan());
+    }
+}
+
+/// A pose prepared for mapping many points from its frame into the parent
+/// frame ([`Pose2::frame`]): the sine and cosine of the heading are computed
+/// once instead of once per point. [`Pose2::transform_point`] is this type's
+/// [`Frame2::transform_point`], so both give the same bits.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Frame2 {
+    x: f64,
+    y: f64,
+    sin: f64,
+    cos: f64,
+}
+
+impl Frame2 {
+    /// Maps a point from this frame into the parent frame.
+    pub fn transform_point(&self, p: Point2) -> Point2 {
+        let (s, c) = (self.sin, self.cos);
+        Point2::new(self.x + c * p.x - s * p.y, self.y + s * p.x + c * p.y)
     }
 }
 

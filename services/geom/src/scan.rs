@@ -144,21 +144,12 @@ impl ScanView<'_> {
 
     /// End points of all valid beams in the robot (`base_link`) frame.
     pub fn points_in_base(&self) -> Vec<Point2> {
-        (0..self.ranges.len())
-            .filter_map(|i| {
-                let r = self.valid_range(i)?;
-                let a = self.beam_angle(i);
-                Some(
-                    self.mount
-                        .transform_point(Point2::new(r * a.cos(), r * a.sin())),
-                )
-            })
-            .collect()
+        self.points_from(self.mount)
     }
 
-    /// End points of all valid beams in the frame in which the robot is at `robot`.
-    pub fn points_in_frame(&self, robot: Pose2) -> Vec<Point2> {
-        let sensor = robot.compose(self.mount);
+    /// End points of all valid beams, from the sensor at `sensor`.
+    fn points_from(&self, sensor: Pose2) -> Vec<Point2> {
+        let sensor = sensor.frame();
         (0..self.ranges.len())
             .filter_map(|i| {
                 let r = self.valid_range(i)?;
@@ -166,6 +157,11 @@ impl ScanView<'_> {
                 Some(sensor.transform_point(Point2::new(r * a.cos(), r * a.sin())))
             })
             .collect()
+    }
+
+    /// End points of all valid beams in the frame in which the robot is at `robot`.
+    pub fn points_in_frame(&self, robot: Pose2) -> Vec<Point2> {
+        self.points_from(robot.compose(self.mount))
     }
 }
 
