@@ -9,7 +9,7 @@ use crate::params::{EstimatorParams, Mode};
 use crate::pose_filter::{LastSinCos, PoseFilter, PoseParticle};
 use crate::stamps::{StampGuard, StampVerdict};
 use crate::waypoint_filter::{WaypointFilter, WaypointParticle};
-use mfnav_geom::{Gaussian2, OdomSample, Point2, Pose2, ScanView, normalize_angle};
+use mfnav_geom::{BeamDirections, Gaussian2, OdomSample, Point2, Pose2, ScanView, normalize_angle};
 use mfnav_world::{Constraint, OccupancyGrid, SequenceEvent, Sequencer, WaypointList};
 use nalgebra::{Matrix2, Vector2};
 use rand::SeedableRng;
@@ -375,6 +375,9 @@ pub struct Estimator {
     pose: PoseFilter,
     wp: WaypointFilter,
     ransac_rng: Xoshiro256PlusPlus,
+    /// The LIDAR's beam directions, for the scan points of the waypoint and
+    /// wall-ahead measurements.
+    beam_dirs: BeamDirections,
     waypoints: WaypointList,
     states: Vec<WaypointState>,
     seq: Sequencer,
@@ -693,6 +696,7 @@ impl Estimator {
             pose,
             wp,
             ransac_rng,
+            beam_dirs: BeamDirections::new(),
             states: Vec::new(),
             waypoints,
             seq,
@@ -1230,7 +1234,7 @@ impl Estimator {
             {
                 Err(NoMeasurement::TooFar)
             } else {
-                let pts = scan.points_in_frame(believed);
+                let pts = scan.points_in_frame_with(believed, &mut self.beam_dirs);
                 constraint::measure_with_heading(
                     &pts,
                     &wp,
@@ -1448,7 +1452,7 @@ impl Estimator {
         {
             return;
         }
-        let pts = scan.points_in_frame(believed);
+        let pts = scan.points_in_frame_with(believed, &mut self.beam_dirs);
         let m = match constraint::measure_wall_ahead(
             &pts,
             &corner,

@@ -19,4 +19,4 @@ mod scan;
 
 pub use gaussian::{Gaussian2, GaussianError};
 pub use pose::{Frame2, ParsePoseError, Point2, Pose2, Twist, normalize_angle};
-pub use scan::{OdomSample, Scan, ScanView};
+pub use scan::{BeamDirections, OdomSample, Scan, ScanView};

@@ -144,24 +144,74 @@ impl ScanView<'_> {
 
     /// End points of all valid beams in the robot (`base_link`) frame.
     pub fn points_in_base(&self) -> Vec<Point2> {
-        self.points_from(self.mount)
-    }
-
-    /// End points of all valid beams, from the sensor at `sensor`.
-    fn points_from(&self, sensor: Pose2) -> Vec<Point2> {
-        let sensor = sensor.frame();
-        (0..self.ranges.len())
-            .filter_map(|i| {
-                let r = self.valid_range(i)?;
-                let a = self.beam_angle(i);
-                Some(sensor.transform_point(Point2::new(r * a.cos(), r * a.sin())))
-            })
-            .collect()
+        self.points_from(self.mount, None)
     }
 
     /// End points of all valid beams in the frame in which the robot is at `robot`.
     pub fn points_in_frame(&self, robot: Pose2) -> Vec<Point2> {
-        self.points_from(robot.compose(self.mount))
+        self.points_from(robot.compose(self.mount), None)
+    }
+
+    /// [`ScanView::points_in_frame`] with the beams' cosines and sines
+    /// taken from `directions` (computed there once per scan geometry, not
+    /// twice per beam per call): the same points, bit for bit.
+    pub fn points_in_frame_with(
+        &self,
+        robot: Pose2,
+        directions: &mut BeamDirections,
+    ) -> Vec<Point2> {
+        self.points_from(robot.compose(self.mount), Some(directions.of(self)))
+    }
+
+    /// End points of all valid beams, from the sensor at `sensor`; the
+    /// beams' `(cos, sin)` from `directions` when given.
+    fn points_from(&self, sensor: Pose2, directions: Option<&[(f64, f64)]>) -> Vec<Point2> {
+        let sensor = sensor.frame();
+        (0..self.ranges.len())
+            .filter_map(|i| {
+                let r = self.valid_range(i)?;
+                let (c, s) = match directions {
+                    Some(d) => d[i],
+                    None => {
+                        let a = self.beam_angle(i);
+                        (a.cos(), a.sin())
+                    }
+                };
+                Some(sensor.transform_point(Point2::new(r * c, r * s)))
+            })
+            .collect()
+    }
+}
+
+/// The cosine and sine of every beam angle of a scan geometry (`angle_min`,
+/// `angle_increment`, beam count), kept until the geometry changes: a LIDAR
+/// sends the same angles in every scan, so a consumer that maps every scan's
+/// points ([`ScanView::points_in_frame_with`]) pays for them once.
+#[derive(Debug, Clone, Default)]
+pub struct BeamDirections {
+    geometry: Option<(u32, u32)>,
+    dirs: Vec<(f64, f64)>,
+}
+
+impl BeamDirections {
+    /// An empty cache.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// `(cos, sin)` of [`ScanView::beam_angle`] for every beam of `scan`.
+    pub fn of(&mut self, scan: &ScanView<'_>) -> &[(f64, f64)] {
+        let geometry = (scan.angle_min.to_bits(), scan.angle_increment.to_bits());
+        if self.geometry != Some(geometry) || self.dirs.len() != scan.ranges.len() {
+            self.dirs = (0..scan.ranges.len())
+                .map(|i| {
+                    let a = scan.beam_angle(i);
+                    (a.cos(), a.sin())
+                })
+                .collect();
+            self.geometry = Some(geometry);
+        }
+        &self.dirs
     }
 }
 
@@ -227,5 +277,38 @@ mod tests {
         };
         let p = scan.points_in_frame(Pose2::new(1.0, 1.0, std::f64::consts::FRAC_PI_2));
         assert!((p[0].x - 1.0).abs() < 1e-9 && (p[0].y - 2.5).abs() < 1e-9);
+    }
+
+    /// The kept directions give the points computed afresh, bit for bit,
+    /// and follow a change of the scan geometry.
+    #[test]
+    fn kept_beam_directions_give_the_same_points() {
+        let mut scan = Scan {
+            angle_min: -2.356,
+            angle_increment: 0.004363,
+            range_min: 0.1,
+            range_max: 30.0,
+            ranges: (0..1081).map(|i| 0.5 + (i % 97) as f32 * 0.3).collect(),
+            mount: Pose2::new(0.2, -0.05, 0.01),
+            ..Scan::default()
+        };
+        scan.ranges[7] = f32::NAN;
+        let robot = Pose2::new(3.0, -4.0, 2.5);
+        let bits = |p: &[Point2]| {
+            p.iter()
+                .map(|q| (q.x.to_bits(), q.y.to_bits()))
+                .collect::<Vec<_>>()
+        };
+        let mut dirs = BeamDirections::new();
+        for _ in 0..2 {
+            let kept = scan.view().points_in_frame_with(robot, &mut dirs);
+            assert_eq!(bits(&kept), bits(&scan.points_in_frame(robot)));
+            assert_eq!(kept.len(), 1080);
+        }
+        // Another sensor: fewer beams, another start angle.
+        scan.angle_min = -1.0;
+        scan.ranges.truncate(500);
+        let kept = scan.view().points_in_frame_with(robot, &mut dirs);
+        assert_eq!(bits(&kept), bits(&scan.points_in_frame(robot)));
     }
 }
