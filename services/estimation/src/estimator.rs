@@ -6,7 +6,7 @@
 use crate::constraint::{self, NoMeasurement, WallMeasurement};
 use crate::field::{BeamSet, LikelihoodField};
 use crate::params::{EstimatorParams, Mode};
-use crate::pose_filter::{LastSinCos, PoseFilter, PoseParticle};
+use crate::pose_filter::{PoseFilter, PoseParticle};
 use crate::stamps::{StampGuard, StampVerdict};
 use crate::waypoint_filter::{WaypointFilter, WaypointParticle};
 use mfnav_geom::{BeamDirections, Gaussian2, OdomSample, Point2, Pose2, ScanView, normalize_angle};
@@ -1351,23 +1351,23 @@ impl Estimator {
         let before = self.pose.mean();
         let normals: Vec<Point2> = m.constraints.iter().map(|c| c.line.normal).collect();
         let wpp = &self.params.waypoint;
-        let memo = std::cell::Cell::new((LastSinCos::new(), LastSinCos::new()));
         let out = self.pose.correct_progressive(
-            |p| {
-                // `p.compose(pending)` and the sine and cosine of its
-                // heading, kept from the particle before when it has the
-                // same heading (copies after a resampling): same bits. One
-                // sine and cosine serve every line (what `transform_point`
-                // would compute again for each).
-                let mut m = memo.get();
-                let (ps, pc) = m.0.of(p.yaw);
+            |p, (ps, pc)| {
+                // `p.compose(pending)`, with the filter's kept sine and
+                // cosine of the particle's heading (same bits); the composed
+                // heading's are the same ones when the pending motion does
+                // not turn. One sine and cosine serve every line (what
+                // `transform_point` would compute again for each).
                 let x = Pose2::new(
                     p.x + pc * pending.x - ps * pending.y,
                     p.y + ps * pending.x + pc * pending.y,
                     normalize_angle(p.yaw + pending.yaw),
                 );
-                let (s, c) = m.1.of(x.yaw);
-                memo.set(m);
+                let (s, c) = if x.yaw.to_bits() == p.yaw.to_bits() {
+                    (ps, pc)
+                } else {
+                    x.yaw.sin_cos()
+                };
                 rel.iter()
                     .map(|(q, n, d)| {
                         let qi = Point2::new(x.x + c * q.x - s * q.y, x.y + s * q.x + c * q.y);

@@ -13,7 +13,7 @@ use nalgebra::{Matrix3, Vector3};
 use rand::rngs::Xoshiro256PlusPlus;
 use rand::{RngExt, SeedableRng};
 use rand_distr::{Distribution, StandardNormal};
-use std::cell::OnceCell;
+use std::cell::{OnceCell, RefCell};
 use std::collections::{HashMap, HashSet};
 
 /// One self-position hypothesis.
@@ -89,6 +89,40 @@ pub struct PoseFilter {
     /// The estimate of the current particles, computed on first use after a
     /// change (every method that moves or re-weights particles clears it).
     summary: OnceCell<Summary>,
+    /// The sine and cosine of each particle's heading, by index, kept
+    /// between the passes that need them (see [`HeadingTrig`]).
+    trig: RefCell<Vec<HeadingTrig>>,
+}
+
+/// The sine and cosine of a particle's heading, and the heading (as bits)
+/// they were computed for. Between two motion updates a particle's heading
+/// does not change (a feedback's resampling copies particles, its roughening
+/// and the drift removal move positions only), but the estimate and each
+/// feedback's likelihood need its sine and cosine again: they are computed
+/// once per heading and reused wherever the bits still match, so every
+/// result is the bits `yaw.sin_cos()` gives.
+#[derive(Debug, Clone, Copy)]
+struct HeadingTrig {
+    yaw: u64,
+    sin: f64,
+    cos: f64,
+}
+
+impl HeadingTrig {
+    /// No heading yet (NaN's own sine and cosine, so even a particle with
+    /// exactly that NaN heading gets the right values).
+    const NONE: HeadingTrig = HeadingTrig {
+        yaw: 0x7ff8_0000_0000_0000,
+        sin: f64::NAN,
+        cos: f64::NAN,
+    };
+
+    fn refresh(&mut self, yaw: f64) {
+        if yaw.to_bits() != self.yaw {
+            (self.sin, self.cos) = yaw.sin_cos();
+            self.yaw = yaw.to_bits();
+        }
+    }
 }
 
 /// Mean, covariance and weight of the particles the estimate is made of.
@@ -126,7 +160,20 @@ impl PoseFilter {
             free_half_cell: 0.0,
             cluster_estimate: false,
             summary: OnceCell::new(),
+            trig: RefCell::new(Vec::new()),
         }
+    }
+
+    /// Runs `f` on the particles and the sine and cosine of each one's
+    /// heading (index for index), the kept values where a heading has not
+    /// changed, fresh ones elsewhere.
+    fn with_heading_trig<R>(&self, f: impl FnOnce(&[PoseParticle], &[HeadingTrig]) -> R) -> R {
+        let mut trig = self.trig.borrow_mut();
+        trig.resize(self.particles.len(), HeadingTrig::NONE);
+        for (t, p) in trig.iter_mut().zip(&self.particles) {
+            t.refresh(p.pose.yaw);
+        }
+        f(&self.particles, &trig)
     }
 
     /// Estimate from the heaviest cluster of particles rather than from the
@@ -407,10 +454,11 @@ impl PoseFilter {
     /// Gaussian jitter of `roughening * range * N^(-1/3)` along each of
     /// `directions`, unit position directions). Only `directions` are
     /// jittered, so a likelihood that constrains only those moves the set
-    /// only along them. Ends with a resampling.
+    /// only along them. Ends with a resampling. `loglik` gets each particle's
+    /// pose and `pose.yaw.sin_cos()` (kept by the filter between passes).
     pub fn correct_progressive(
         &mut self,
-        loglik: impl Fn(Pose2) -> f64,
+        loglik: impl Fn(Pose2, (f64, f64)) -> f64,
         directions: &[Point2],
         min_ess_ratio: f64,
         max_stages: usize,
@@ -425,7 +473,13 @@ impl PoseFilter {
         let mut scratch = Vec::with_capacity(w0.len());
         let mut w_cur = w0;
         for stage in 0..max_stages.max(1) {
-            let ll: Vec<f64> = self.particles.iter().map(|p| loglik(p.pose)).collect();
+            let ll: Vec<f64> = self.with_heading_trig(|particles, trig| {
+                particles
+                    .iter()
+                    .zip(trig)
+                    .map(|(p, t)| loglik(p.pose, (t.sin, t.cos)))
+                    .collect()
+            });
             let max = ll
                 .iter()
                 .copied()
@@ -615,6 +669,11 @@ impl PoseFilter {
             0
         };
         let idx = low_variance_indices(&w, n - injected, &mut self.rng);
+        // The copies keep their headings' sines and cosines.
+        let trig = self.trig.get_mut();
+        if trig.len() == self.particles.len() {
+            *trig = idx.iter().map(|&i| trig[i]).collect();
+        }
         let u = 1.0 / n as f64;
         let mut next: Vec<PoseParticle> = idx
             .into_iter()
@@ -696,11 +755,12 @@ impl PoseFilter {
     /// of its heaviest cluster (see [`PoseFilter::set_cluster_estimate`]).
     pub fn summary(&self) -> Summary {
         *self.summary.get_or_init(|| {
-            if self.cluster_estimate {
-                summarize(&self.particles, &self.heaviest_cluster())
+            let members = if self.cluster_estimate {
+                self.heaviest_cluster()
             } else {
-                summarize(&self.particles, &[])
-            }
+                Vec::new()
+            };
+            self.with_heading_trig(|particles, trig| summarize(particles, trig, &members))
         })
     }
 
@@ -836,41 +896,9 @@ fn tempered_ess(buf: &mut Vec<f64>, w0: &[f64], ll: &[f64], max: f64, beta: f64)
     effective_sample_size(buf)
 }
 
-/// The sine and cosine of the last heading asked for, kept. After a
-/// resampling the particles come in runs of copies (low-variance resampling
-/// returns the indices in order) and a roughening moves only positions, so
-/// a pass over the set mostly asks for the heading of the particle before:
-/// the result is reused, the same bits without a libm call.
-#[derive(Debug, Clone, Copy)]
-pub(crate) struct LastSinCos {
-    yaw: u64,
-    sin: f64,
-    cos: f64,
-}
-
-impl LastSinCos {
-    pub(crate) fn new() -> Self {
-        let (sin, cos) = f64::NAN.sin_cos();
-        LastSinCos {
-            yaw: f64::NAN.to_bits(),
-            sin,
-            cos,
-        }
-    }
-
-    /// `yaw.sin_cos()`.
-    pub(crate) fn of(&mut self, yaw: f64) -> (f64, f64) {
-        // Compared as bits: 0.0 and -0.0 have different sines' signs.
-        if yaw.to_bits() != self.yaw {
-            (self.sin, self.cos) = yaw.sin_cos();
-            self.yaw = yaw.to_bits();
-        }
-        (self.sin, self.cos)
-    }
-}
-
 /// Mean and covariance of the particles `members` (all when empty).
-fn summarize(particles: &[PoseParticle], members: &[usize]) -> Summary {
+/// `trig` holds the sine and cosine of each particle's heading.
+fn summarize(particles: &[PoseParticle], trig: &[HeadingTrig], members: &[usize]) -> Summary {
     let all: Vec<usize>;
     let whole_set = members.is_empty();
     let members = if whole_set {
@@ -880,12 +908,11 @@ fn summarize(particles: &[PoseParticle], members: &[usize]) -> Summary {
         members
     };
     let (mut x, mut y, mut s, mut c, mut w) = (0.0, 0.0, 0.0, 0.0, 0.0);
-    let mut sin_cos = LastSinCos::new();
     for &i in members {
         let p = &particles[i];
         x += p.weight * p.pose.x;
         y += p.weight * p.pose.y;
-        let (ps, pc) = sin_cos.of(p.pose.yaw);
+        let (ps, pc) = (trig[i].sin, trig[i].cos);
         s += p.weight * ps;
         c += p.weight * pc;
         w += p.weight;
@@ -903,7 +930,8 @@ fn summarize(particles: &[PoseParticle], members: &[usize]) -> Summary {
     let norm = if whole_set { 1.0 } else { w };
     let m = Pose2::new(x / norm, y / norm, s.atan2(c));
     let mut cov = Matrix3::zeros();
-    // The heading's deviation, kept for runs of copies like the sines.
+    // The heading's deviation, kept for runs of copies (a resampling puts
+    // a particle's copies side by side).
     let mut last_yaw: Option<(u64, f64)> = None;
     for &i in members {
         let p = &particles[i];
@@ -1016,6 +1044,55 @@ mod tests {
         }
     }
 
+    /// The kept sines and cosines of the headings give the summary fresh
+    /// ones give, bit for bit, through the steps that copy, move, turn and
+    /// inject particles.
+    #[test]
+    fn kept_heading_trig_gives_the_fresh_summary() {
+        let fresh = |f: &PoseFilter| {
+            let trig: Vec<HeadingTrig> = f
+                .particles()
+                .iter()
+                .map(|p| {
+                    let mut t = HeadingTrig::NONE;
+                    t.refresh(p.pose.yaw);
+                    t
+                })
+                .collect();
+            summarize(f.particles(), &trig, &[])
+        };
+        let same = |a: Summary, b: Summary| {
+            let bits = |s: Summary| {
+                let mut v = vec![s.mean.x, s.mean.y, s.mean.yaw, s.weight];
+                v.extend(s.cov.iter().flatten());
+                v.iter().map(|x| x.to_bits()).collect::<Vec<_>>()
+            };
+            assert_eq!(bits(a), bits(b));
+        };
+        let mut f = filter(900);
+        f.init_gaussian(
+            Pose2::new(1.0, 2.0, 3.1),
+            [[0.3, 0.0, 0.0], [0.0, 0.3, 0.0], [0.0, 0.0, 0.2]],
+        );
+        same(f.summary(), fresh(&f));
+        f.predict_delta(Pose2::new(0.3, 0.0, 0.1));
+        same(f.summary(), fresh(&f));
+        f.correct_progressive(
+            |p, (s, c)| -0.5 * ((p.x - 1.2) / 0.02).powi(2) - (s - 0.05).abs() - c.abs(),
+            &[Point2::new(1.0, 0.0)],
+            0.5,
+            4,
+            0.2,
+        );
+        same(f.summary(), fresh(&f));
+        f.translate(Point2::new(0.1, -0.2));
+        same(f.summary(), fresh(&f));
+        f.spread(0.1, 0.3);
+        same(f.summary(), fresh(&f));
+        f.resample();
+        same(f.summary(), fresh(&f));
+    }
+
     #[test]
     fn weights_stay_normalised_through_every_step() {
         let mut f = filter(300);
@@ -1058,7 +1135,7 @@ mod tests {
             .iter()
             .map(|p| p.pose.y.to_bits())
             .collect();
-        let out = prog.correct_progressive(ll, &[Point2::new(1.0, 0.0)], 0.3, 8, 0.2);
+        let out = prog.correct_progressive(|p, _| ll(p), &[Point2::new(1.0, 0.0)], 0.3, 8, 0.2);
         assert!(out.stages > 1 && out.ess_single_step < 20.0, "{out:?}");
         assert_normalised(&prog);
         let distinct = |f: &PoseFilter| {
