@@ -944,7 +944,9 @@ fn summarize(particles: &[PoseParticle], trig: &[HeadingTrig], members: &[usize]
             }
         };
         let d = Vector3::new(p.pose.x - m.x, p.pose.y - m.y, dyaw);
-        cov += (p.weight / norm) * d * d.transpose();
+        // `w / 1.0` is `w`: the whole set's sum skips a division each.
+        let k = if whole_set { p.weight } else { p.weight / norm };
+        cov += k * d * d.transpose();
     }
     let mut out = [[0.0; 3]; 3];
     for (r, row) in out.iter_mut().enumerate() {

@@ -62,21 +62,24 @@ pub fn effective_sample_size(w: &[f64]) -> f64 {
 /// indices of the chosen particles, in non-decreasing order. `w` must be
 /// normalised.
 pub fn low_variance_indices<R: Rng + ?Sized>(w: &[f64], n: usize, rng: &mut R) -> Vec<usize> {
-    let mut out = Vec::with_capacity(n);
     if w.is_empty() || n == 0 {
-        return out;
+        return Vec::new();
     }
     let step = 1.0 / n as f64;
     let r = rng.random::<f64>() * step;
+    let last = w.len() - 1;
+    // Written into a sized buffer, not pushed: a push may call the
+    // allocator, which would keep the running sum out of a register.
+    let mut out = vec![0; n];
     let mut c = w[0];
     let mut i = 0;
-    for m in 0..n {
+    for (m, slot) in out.iter_mut().enumerate() {
         let u = r + m as f64 * step;
-        while u > c && i + 1 < w.len() {
+        while u > c && i < last {
             i += 1;
             c += w[i];
         }
-        out.push(i);
+        *slot = i;
     }
     out
 }
