@@ -29,7 +29,7 @@ pub mod wire;
 use anyhow::Context as _;
 use config::{BridgeConfig, Mode, RawConfig, RawIn, RawOut};
 use ipc_types::with_message_type;
-use mfnav_plumbing::{Control, LoopEvent, Stack, WaitLoop};
+use mfnav_plumbing::{Control, LoopEvent, Stack, WaitLoop, with_termination_signals_blocked};
 use outbound::{Forwarder, Outgoing};
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
@@ -239,7 +239,7 @@ fn serve(
 ) -> anyhow::Result<()> {
     let mut waits = WaitLoop::new();
     let inputs: Vec<usize> = forwarders.iter().map(|f| f.attach(&mut waits)).collect();
-    // A tick for the status lines, the duration limit and signals.
+    // A tick for the status lines and the duration limit.
     let tick = waits.timer(Duration::from_millis(100));
     let started = Instant::now();
     let mut last_report = Instant::now();
@@ -253,13 +253,6 @@ fn serve(
                 }
             }
             LoopEvent::Timer(t) if t == tick => {
-                // Zenoh starts some of its threads lazily, after the mask
-                // of `with_termination_signals_blocked` is lifted: a signal
-                // handled on one of them does not interrupt this thread's
-                // wait, so the handler's record is looked at here too.
-                if iceoryx2_bb_posix::signal::SignalHandler::termination_requested() {
-                    return Ok(Control::Stop);
-                }
                 if report_every.is_some_and(|every| last_report.elapsed() >= every) {
                     status(false);
                     last_report = Instant::now();
@@ -324,25 +317,5 @@ fn report(
             overflowed = c.overflowed,
             "in"
         );
-    }
-}
-
-/// Runs `f` with SIGINT and SIGTERM blocked in this thread (threads started
-/// in `f` inherit the mask), then restores the mask.
-#[allow(unsafe_code)]
-fn with_termination_signals_blocked<T>(f: impl FnOnce() -> T) -> T {
-    // SAFETY: sigset_t is plain data, initialised by sigemptyset before use;
-    // pthread_sigmask only changes this thread's signal mask, and the old
-    // mask is put back unchanged.
-    unsafe {
-        let mut block: libc::sigset_t = std::mem::zeroed();
-        let mut old: libc::sigset_t = std::mem::zeroed();
-        libc::sigemptyset(&mut block);
-        libc::sigaddset(&mut block, libc::SIGINT);
-        libc::sigaddset(&mut block, libc::SIGTERM);
-        libc::pthread_sigmask(libc::SIG_BLOCK, &block, &mut old);
-        let result = f();
-        libc::pthread_sigmask(libc::SIG_SETMASK, &old, std::ptr::null_mut());
-        result
     }
 }

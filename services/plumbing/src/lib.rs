@@ -9,8 +9,10 @@
 //!   [`Subscriber`] owns the listener that wakes its process.
 //! - [`WaitLoop`] waits on an iceoryx2 `WaitSet` (epoll on Linux) with an
 //!   optional deadline per input and optional timers, and calls back on new
-//!   samples and on missed deadlines. SIGINT/SIGTERM end the loop; the ports
-//!   are then dropped and the process exits 0 with its shared memory released.
+//!   samples and on missed deadlines. SIGINT/SIGTERM end the loop (also when
+//!   another thread of the process took the signal, see [`signals`]); the
+//!   ports are then dropped and the process exits 0 with its shared memory
+//!   released.
 //! - [`bridge`] converts between wire messages and the pure `mfnav-geom` types
 //!   the algorithms use, losslessly.
 //!
@@ -27,6 +29,7 @@ mod error;
 pub mod lockstep;
 mod ports;
 pub mod process;
+pub mod signals;
 mod throttle;
 mod timerfd;
 mod wait;
@@ -38,6 +41,7 @@ pub use ports::{
     Drained, Publisher, Received, ServiceInfo, Stack, Subscriber, list_services, service_infos,
 };
 pub use process::{ChildProcess, SpawnOptions, allowed_cpus, describe_exit, pin_to};
+pub use signals::with_termination_signals_blocked;
 pub use throttle::Throttle;
 pub use timerfd::monotonic_ns;
 pub use wait::{Control, LoopEvent, LoopExit, WaitLoop};

@@ -80,6 +80,8 @@ enum Fired {
     Deadline(usize),
     Timer(usize),
     Window,
+    /// The tick that looks for signals taken by other threads.
+    SignalTick,
 }
 
 /// The learning state of one input.
@@ -183,6 +185,15 @@ impl<'a> WaitLoop<'a> {
         let window_guard = waitset
             .attach_notification(&window_timer)
             .map_err(|e| wait_err(&e))?;
+        // A signal handled on another thread of the process (a library's
+        // worker) does not interrupt this thread's wait: the handler's
+        // record is looked at after every wake, and this tick bounds how
+        // long an idle loop takes to see it.
+        let signal_tick = TimerFd::new()?;
+        signal_tick.arm_periodic(SIGNAL_TICK)?;
+        let signal_guard = waitset
+            .attach_notification(&signal_tick)
+            .map_err(|e| wait_err(&e))?;
         let mut poller = Poller::new(&self.inputs);
 
         let mut fired = Vec::with_capacity(8);
@@ -208,6 +219,9 @@ impl<'a> WaitLoop<'a> {
                 if id.has_event_from(&window_guard) {
                     fired.push(Fired::Window);
                 }
+                if id.has_event_from(&signal_guard) {
+                    fired.push(Fired::SignalTick);
+                }
                 CallbackProgression::Continue
             };
             let waited = if busy {
@@ -230,6 +244,13 @@ impl<'a> WaitLoop<'a> {
                 },
                 other => break other,
             }
+            match SignalHandler::last_signal() {
+                Some(NonFatalFetchableSignal::Interrupt) => break WaitSetRunResult::Interrupt,
+                Some(NonFatalFetchableSignal::Terminate) => {
+                    break WaitSetRunResult::TerminationRequest;
+                }
+                _ => {}
+            }
             for f in fired.iter().copied() {
                 let control = match f {
                     Fired::Input(i) => {
@@ -248,6 +269,10 @@ impl<'a> WaitLoop<'a> {
                         window_timer.clear();
                         poller.poll_windows(&mut on_event)
                     }
+                    Fired::SignalTick => {
+                        signal_tick.clear();
+                        Control::Continue
+                    }
                 };
                 if control == Control::Stop {
                     break 'outer WaitSetRunResult::StopRequest;
@@ -265,6 +290,10 @@ impl<'a> WaitLoop<'a> {
         })
     }
 }
+
+/// How often an otherwise idle loop looks for a SIGINT/SIGTERM that another
+/// thread of the process took (see [`crate::signals`]).
+const SIGNAL_TICK: Duration = Duration::from_millis(100);
 
 /// Slack over the timer's lead within which a window about to open is
 /// waited for by polling.

@@ -109,6 +109,31 @@ fn scans_and_odometry_cross_between_processes_in_order() {
     assert!(left.is_empty(), "services left behind: {left:?}");
 }
 
+/// SIGTERM and SIGINT taken by another thread of the process (the listener
+/// blocks them in its loop's thread and keeps a second thread that does
+/// not) still end the wait loop, with the loop's own exit. Without the
+/// loop's look at the signal handler's record the listener waits on and is
+/// killed after the grace period.
+#[test]
+fn a_signal_taken_by_another_thread_ends_the_loop() {
+    for (signal, exit) in [
+        (libc::SIGTERM, "exit=Terminated"),
+        (libc::SIGINT, "exit=Interrupted"),
+    ] {
+        let ns = unique_namespace("otherthread");
+        let mut listener = start_listener(&ns, &["--signals-on-another-thread"]);
+        listener.signal(signal);
+        let status = listener.wait_timeout(Duration::from_secs(10));
+        let summary = listener.wait_for_line(Duration::from_secs(5), |l| l.starts_with("summary"));
+        assert!(
+            status.is_some_and(|s| s.success()),
+            "signal {signal}: the listener did not end cleanly: {status:?}"
+        );
+        let summary = summary.expect("summary line");
+        assert!(summary.contains(exit), "signal {signal}: {summary}");
+    }
+}
+
 #[test]
 fn a_subscriber_of_the_wrong_type_gets_a_clear_error() {
     let ns = unique_namespace("wrongtype");

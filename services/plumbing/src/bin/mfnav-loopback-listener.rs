@@ -10,7 +10,10 @@
 use anyhow::Context;
 use clap::Parser;
 use ipc_types::{LaserScan, Message, Odometry};
-use mfnav_plumbing::{Control, LoopEvent, Stack, WaitLoop, Wake};
+use mfnav_plumbing::{
+    Control, LoopEvent, LoopExit, PlumbingError, Stack, WaitLoop, Wake,
+    with_termination_signals_blocked,
+};
 use std::io::Write;
 use std::time::Duration;
 
@@ -29,6 +32,10 @@ struct Args {
     /// Deadline on both inputs, milliseconds.
     #[arg(long)]
     deadline_ms: Option<u64>,
+    /// Start a thread that takes SIGINT/SIGTERM in this one's place (as a
+    /// library's worker thread may): the wait loop must still end on them.
+    #[arg(long)]
+    signals_on_another_thread: bool,
 }
 
 fn main() -> anyhow::Result<()> {
@@ -47,68 +54,86 @@ fn main() -> anyhow::Result<()> {
     let mut waits = WaitLoop::new();
     let odom_input = waits.subscriber(&odom, deadline, args.wake);
     let scan_input = waits.subscriber(&scan, deadline, args.wake);
-    let exit = waits.run(|event| {
-        if let LoopEvent::DeadlineMissed(i) = event {
-            let _ = writeln!(out, "deadline-missed {i}");
-        }
-        let result = match event {
-            LoopEvent::Ready(i) if i == odom_input => odom.drain(|m| {
-                let k = m.header().seq;
-                if last_odom.is_some_and(|l| k <= l) {
-                    errors.push(format!("odometry seq {k} after {last_odom:?}"));
-                }
-                if m.pose.x != k as f64 || m.header.stamp_ns != k * 1_000_000 {
-                    errors.push(format!(
-                        "odometry {k} has x={} stamp={}",
-                        m.pose.x, m.header.stamp_ns
-                    ));
-                }
-                last_odom = Some(k);
-                odoms += 1;
-                let _ = writeln!(out, "odom {k} {} {}", m.header.stamp_ns, m.pose.x);
-            }),
-            LoopEvent::Ready(i) if i == scan_input => scan.drain(|m| {
-                let k = m.header.seq;
-                if last_scan.is_some_and(|l| k <= l) {
-                    errors.push(format!("scan seq {k} after {last_scan:?}"));
-                }
-                let wrong = m
-                    .ranges()
-                    .iter()
-                    .enumerate()
-                    .filter(|&(i, &r)| r != (k * 10_000 + i as u64) as f32 / 1000.0)
-                    .count();
-                if wrong > 0 || m.beam_count != 1081 {
-                    errors.push(format!("scan {k}: {wrong} wrong beams of {}", m.beam_count));
-                }
-                last_scan = Some(k);
-                scans += 1;
-                let r = m.ranges();
-                let _ = writeln!(
-                    out,
-                    "scan {k} {} {} {} {}",
-                    m.header.stamp_ns,
-                    r.len(),
-                    r[0],
-                    r[r.len() - 1]
-                );
-            }),
-            _ => Ok(mfnav_plumbing::Drained {
-                delivered: 1,
-                ..Default::default()
-            }),
-        };
-        if result.as_ref().is_ok_and(|d| d.delivered + d.dropped == 0) {
-            empty += 1;
-        }
-        let _ = out.flush();
-        match result {
-            Ok(_) => Control::Continue,
-            Err(e) => {
-                errors.push(e.to_string());
-                Control::Stop
+    if args.signals_on_another_thread {
+        std::thread::spawn(|| {
+            loop {
+                std::thread::sleep(Duration::from_secs(1));
             }
+        });
+    }
+    // With the flag the loop runs with the signals blocked in this thread:
+    // the kernel hands them to the other one.
+    let run = |f: &mut dyn FnMut() -> Result<LoopExit, PlumbingError>| {
+        if args.signals_on_another_thread {
+            with_termination_signals_blocked(f)
+        } else {
+            f()
         }
+    };
+    let exit = run(&mut || {
+        waits.run(|event| {
+            if let LoopEvent::DeadlineMissed(i) = event {
+                let _ = writeln!(out, "deadline-missed {i}");
+            }
+            let result = match event {
+                LoopEvent::Ready(i) if i == odom_input => odom.drain(|m| {
+                    let k = m.header().seq;
+                    if last_odom.is_some_and(|l| k <= l) {
+                        errors.push(format!("odometry seq {k} after {last_odom:?}"));
+                    }
+                    if m.pose.x != k as f64 || m.header.stamp_ns != k * 1_000_000 {
+                        errors.push(format!(
+                            "odometry {k} has x={} stamp={}",
+                            m.pose.x, m.header.stamp_ns
+                        ));
+                    }
+                    last_odom = Some(k);
+                    odoms += 1;
+                    let _ = writeln!(out, "odom {k} {} {}", m.header.stamp_ns, m.pose.x);
+                }),
+                LoopEvent::Ready(i) if i == scan_input => scan.drain(|m| {
+                    let k = m.header.seq;
+                    if last_scan.is_some_and(|l| k <= l) {
+                        errors.push(format!("scan seq {k} after {last_scan:?}"));
+                    }
+                    let wrong = m
+                        .ranges()
+                        .iter()
+                        .enumerate()
+                        .filter(|&(i, &r)| r != (k * 10_000 + i as u64) as f32 / 1000.0)
+                        .count();
+                    if wrong > 0 || m.beam_count != 1081 {
+                        errors.push(format!("scan {k}: {wrong} wrong beams of {}", m.beam_count));
+                    }
+                    last_scan = Some(k);
+                    scans += 1;
+                    let r = m.ranges();
+                    let _ = writeln!(
+                        out,
+                        "scan {k} {} {} {} {}",
+                        m.header.stamp_ns,
+                        r.len(),
+                        r[0],
+                        r[r.len() - 1]
+                    );
+                }),
+                _ => Ok(mfnav_plumbing::Drained {
+                    delivered: 1,
+                    ..Default::default()
+                }),
+            };
+            if result.as_ref().is_ok_and(|d| d.delivered + d.dropped == 0) {
+                empty += 1;
+            }
+            let _ = out.flush();
+            match result {
+                Ok(_) => Control::Continue,
+                Err(e) => {
+                    errors.push(e.to_string());
+                    Control::Stop
+                }
+            }
+        })
     });
     let exit = exit.context("wait loop failed")?;
     writeln!(
