@@ -236,7 +236,7 @@ pub fn planned_runs(args: &BenchArgs) -> Vec<(Transport, PayloadKind, Pinning)> 
 
 /// The periodic runs `args` asks for, in order: every transport of
 /// [`Transport::PERIODIC`] (or those of `--transports` among them), for the
-/// payloads asked (quick mode: the scan only).
+/// payloads asked (quick mode: the scan only) that it carries.
 pub fn planned_periodic_runs(args: &BenchArgs) -> Vec<(Transport, PayloadKind, Pinning)> {
     if args.no_transport || args.no_periodic {
         return Vec::new();
@@ -254,7 +254,9 @@ pub fn planned_periodic_runs(args: &BenchArgs) -> Vec<(Transport, PayloadKind, P
     for pin in args.pin.pinnings() {
         for &p in &payloads {
             for &t in &transports {
-                runs.push((t, p, pin));
+                if t.carries(p) {
+                    runs.push((t, p, pin));
+                }
             }
         }
     }

@@ -403,11 +403,21 @@ impl TransportRun<'_> {
         let sock = self.dir.join(format!("{tag}.sock"));
         let sock = sock.to_string_lossy().to_string();
         let pong_addr = (self.transport == Transport::UdsBincode).then_some(sock.as_str());
-        let mut pong = spawn(
-            "pong",
+        // The bridge row: two iceoryx2 roots joined by two bridges; the
+        // receiver in the second root, the sender in the first.
+        let (mut pong_cmd, mut ping_env) = (
             self.command("pong", self.cpus.1, pong_addr, &pong_out),
-        )
-        .context("starting the pong endpoint")?;
+            None,
+        );
+        let _bridges = if self.transport == Transport::Bridge {
+            let bridges = BridgePair::start(self.endpoint, self.dir, &self.namespace, &tag)?;
+            pong_cmd.env(mfnav_plumbing::ICEORYX2_CONFIG_ENV, &bridges.remote_root);
+            ping_env = Some(bridges.local_root.clone());
+            Some(bridges)
+        } else {
+            None
+        };
+        let mut pong = spawn("pong", pong_cmd).context("starting the pong endpoint")?;
         let ready = expect_line(&mut pong, "pong endpoint", "ready", Duration::from_secs(30))?;
         let udp_port = ready.split_whitespace().nth(1).map(str::to_string);
         let ping_addr = match self.transport {
@@ -415,11 +425,11 @@ impl TransportRun<'_> {
             Transport::UdpBincode | Transport::ZenohTcp | Transport::ZenohShm => udp_port,
             _ => None,
         };
-        let mut ping = spawn(
-            "ping",
-            self.command("ping", self.cpus.0, ping_addr.as_deref(), &ping_out),
-        )
-        .context("starting the ping endpoint")?;
+        let mut ping_cmd = self.command("ping", self.cpus.0, ping_addr.as_deref(), &ping_out);
+        if let Some(root) = &ping_env {
+            ping_cmd.env(mfnav_plumbing::ICEORYX2_CONFIG_ENV, root);
+        }
+        let mut ping = spawn("ping", ping_cmd).context("starting the ping endpoint")?;
         follow(
             &mut ping,
             "ping endpoint",
@@ -455,6 +465,70 @@ impl TransportRun<'_> {
             return Ok(vec![make("periodic", &oneway)]);
         }
         Ok(vec![make("half_rtt", &half_rtt), make("oneway", &oneway)])
+    }
+}
+
+/// The two `mfnav bridge` processes of the bridge row, each in an iceoryx2
+/// root of its own (a configuration file naming its root directory and
+/// prefix), joined over loopback TCP; stopped (SIGTERM) when dropped.
+struct BridgePair {
+    local_root: PathBuf,
+    remote_root: PathBuf,
+    _local: mfnav_plumbing::ChildProcess,
+    _remote: mfnav_plumbing::ChildProcess,
+}
+
+impl BridgePair {
+    fn start(endpoint: &Path, dir: &Path, namespace: &str, tag: &str) -> anyhow::Result<Self> {
+        let mfnav = endpoint.with_file_name("mfnav");
+        if !mfnav.exists() {
+            bail!(
+                "{} not found (the bridge row runs `mfnav bridge`); build it: \
+                 cargo build -p mfnav (same profile as the benchmark)",
+                mfnav.display()
+            );
+        }
+        let root = |side: &str| -> anyhow::Result<PathBuf> {
+            // Short: iceoryx2 names Unix sockets under the root, and a
+            // socket's path has at most 107 bytes.
+            let root = dir.join(format!("i2{side}"));
+            std::fs::create_dir_all(&root)
+                .with_context(|| format!("creating {}", root.display()))?;
+            let config = dir.join(format!("{tag}-iceoryx2-{side}.toml"));
+            // A prefix of its own too: shared-memory objects are named by it.
+            let prefix = format!("mfbench{}{side}_", std::process::id());
+            std::fs::write(
+                &config,
+                format!(
+                    "[global]\nroot-path = \"{}/\"\nprefix = \"{prefix}\"\n",
+                    root.display()
+                ),
+            )
+            .with_context(|| format!("writing {}", config.display()))?;
+            Ok(config)
+        };
+        let (local_root, remote_root) = (root("a")?, root("b")?);
+        let port = std::net::TcpListener::bind("127.0.0.1:0")
+            .and_then(|l| l.local_addr())
+            .context("finding a free loopback port for the bridges")?
+            .port();
+        let endpoint = format!("tcp/127.0.0.1:{port}");
+        let bridge = |root: &Path, args: &[&str]| {
+            let mut cmd = Command::new(&mfnav);
+            cmd.args(["bridge", "--namespace", namespace])
+                .args(args)
+                .args(["--no-multicast", "--report-s", "0"])
+                .env(mfnav_plumbing::ICEORYX2_CONFIG_ENV, root);
+            spawn("bridge", quiet(cmd)).context("starting a bridge")
+        };
+        let local = bridge(&local_root, &["--out", "scan", "--listen", &endpoint])?;
+        let remote = bridge(&remote_root, &["--in", "scan", "--connect", &endpoint])?;
+        Ok(BridgePair {
+            local_root,
+            remote_root,
+            _local: local,
+            _remote: remote,
+        })
     }
 }
 

@@ -139,6 +139,20 @@ pub fn check_targets(r: &Report) -> Vec<TargetCheck> {
             }
         }
     }
+    for pinning in ["separate", "same"] {
+        let periodic = |n: &str| find(r, n, "scan1081", pinning, "periodic");
+        if let (Some(bridged), Some(local)) = (periodic("bridge"), periodic("plumbing-event")) {
+            let added = bridged.stats.p50_ns as f64 - local.stats.p50_ns as f64;
+            out.push(TargetCheck {
+                target: format!(
+                    "bridge p50 - plumbing-event p50 (the bridge's added latency), scan1081, 40 Hz, {pinning} cores (<= 200 us)"
+                ),
+                measured: added,
+                limit: 200_000.0,
+                pass: bridged.stats.samples > 0 && added <= 200_000.0,
+            });
+        }
+    }
     for run in &r.pipeline.runs {
         if run.particles == 2000
             && run.wake == "event"

@@ -33,6 +33,12 @@
 //! - `zenoh-tcp` / `zenoh-shm`: a Zenoh put of the message's bytes and a
 //!   subscriber's channel, over a loopback TCP link; `zenoh-shm` with
 //!   Zenoh's shared-memory transport on (see `zenoh_link`).
+//! - `bridge` (periodic scan runs only): the stack's own `scan` topic through
+//!   two `mfnav bridge` processes, each end in an iceoryx2 root of its own
+//!   (two "hosts" on one machine): the sender publishes as a driver does, the
+//!   local bridge forwards to Zenoh over loopback TCP, the remote bridge
+//!   republishes, the receiver waits on its event. Its one-way figure minus
+//!   `plumbing-event`'s is the latency the bridge adds.
 
 use crate::clock::now_ns;
 use crate::payload::{Blob1M, Blob64K, Payload, PayloadKind};
@@ -81,17 +87,21 @@ pub enum Transport {
     /// Zenoh with its shared-memory transport (payloads >= 3 KB in shared
     /// memory, descriptors over the TCP link).
     ZenohShm,
+    /// The stack's scan topic through two `mfnav bridge` processes (periodic
+    /// scan runs only).
+    Bridge,
 }
 
 impl Transport {
     /// The transports of the periodic runs, in table order.
-    pub const PERIODIC: [Transport; 6] = [
+    pub const PERIODIC: [Transport; 7] = [
         Transport::PlumbingEvent,
         Transport::PlumbingPredictive,
         Transport::PlumbingAdaptive,
         Transport::PlumbingBusy,
         Transport::UdsBincode,
         Transport::ZenohTcp,
+        Transport::Bridge,
     ];
 
     /// The transports of the ping-pong runs, in table order.
@@ -119,6 +129,7 @@ impl Transport {
             Transport::UdpBincode => "udp-bincode",
             Transport::ZenohTcp => "zenoh-tcp",
             Transport::ZenohShm => "zenoh-shm",
+            Transport::Bridge => "bridge",
         }
     }
 
@@ -128,7 +139,7 @@ impl Transport {
         match self {
             Transport::PlumbingPredictive => "predictive",
             Transport::PlumbingAdaptive => "adaptive",
-            Transport::PlumbingEvent | Transport::Iceoryx2Event => "event",
+            Transport::PlumbingEvent | Transport::Iceoryx2Event | Transport::Bridge => "event",
             Transport::PlumbingBusy | Transport::Iceoryx2Busy => "busy",
             Transport::UdsBincode | Transport::UdpBincode => "blocking-read",
             Transport::ZenohTcp | Transport::ZenohShm => "zenoh-channel",
@@ -153,7 +164,7 @@ impl Transport {
     pub fn pingpong(self) -> bool {
         !matches!(
             self,
-            Transport::PlumbingPredictive | Transport::PlumbingAdaptive
+            Transport::PlumbingPredictive | Transport::PlumbingAdaptive | Transport::Bridge
         )
     }
 
@@ -161,23 +172,29 @@ impl Transport {
     pub fn zero_copy(self) -> bool {
         !matches!(
             self,
-            Transport::UdsBincode | Transport::UdpBincode | Transport::ZenohTcp
+            Transport::UdsBincode | Transport::UdpBincode | Transport::ZenohTcp | Transport::Bridge
         )
     }
 
     /// Bytes one message occupies on this transport: the shared-memory
     /// sample (Zenoh carries the same bytes), or the bincode encoding.
     pub fn payload_bytes(self, payload: PayloadKind) -> usize {
-        if self.zero_copy() || self == Transport::ZenohTcp {
+        if self.zero_copy() || matches!(self, Transport::ZenohTcp | Transport::Bridge) {
             payload.shm_bytes()
         } else {
             payload.wire_bytes()
         }
     }
 
-    /// Whether the transport can carry `payload` at all (UDP: one datagram).
+    /// Whether the transport can carry `payload` at all (UDP: one datagram;
+    /// the bridge: stack topics, of which the benchmark's payloads only the
+    /// scan is).
     pub fn carries(self, payload: PayloadKind) -> bool {
-        self != Transport::UdpBincode || payload.wire_bytes() <= UDP_MAX_PAYLOAD
+        match self {
+            Transport::UdpBincode => payload.wire_bytes() <= UDP_MAX_PAYLOAD,
+            Transport::Bridge => payload == PayloadKind::Scan,
+            _ => true,
+        }
     }
 }
 
@@ -304,7 +321,7 @@ fn dispatch<P: Payload>(args: &EndpointArgs) -> anyhow::Result<Recorded> {
             let link = PlumbingBusy::<P>::open(args)?;
             drive(link, args, total)
         }
-        Transport::PlumbingPredictive | Transport::PlumbingAdaptive => {
+        Transport::PlumbingPredictive | Transport::PlumbingAdaptive | Transport::Bridge => {
             bail!(
                 "{} runs only against a periodic sender (--period-us)",
                 args.transport
@@ -562,19 +579,10 @@ impl<P: Payload> Link for PlumbingBusy<P> {
         })
     }
     fn send(&mut self) -> anyhow::Result<()> {
-        self.publisher.publish_overwrite(|m| {
-            m.fill_meta();
-            m.header_mut().stamp_ns = now_ns();
-        })?;
-        Ok(())
+        publish_stamped(&mut self.publisher, false)
     }
     fn send_fresh(&mut self) -> anyhow::Result<()> {
-        self.publisher.publish_overwrite(|m| {
-            m.fill_data();
-            m.fill_meta();
-            m.header_mut().stamp_ns = now_ns();
-        })?;
-        Ok(())
+        publish_stamped(&mut self.publisher, true)
     }
     fn recv(&mut self) -> anyhow::Result<(u64, u64)> {
         let mut got = (0, 0);
@@ -606,6 +614,93 @@ impl<P: Payload> Link for PlumbingBusy<P> {
             .try_wait(|_| {})
             .map_err(|e| anyhow::anyhow!("listener: {e:?}"))?;
         Ok(())
+    }
+}
+
+/// One sample through the plumbing, stamped just before the send; `fresh`
+/// writes the whole payload first (as a driver does), else only its meta.
+fn publish_stamped<P: Payload>(
+    publisher: &mut mfnav_plumbing::Publisher<P>,
+    fresh: bool,
+) -> anyhow::Result<()> {
+    publisher.publish_overwrite(|m| {
+        if fresh {
+            m.fill_data();
+        }
+        m.fill_meta();
+        m.header_mut().stamp_ns = now_ns();
+    })?;
+    Ok(())
+}
+
+// ------------------------------------------------------- the stack's topic
+
+/// One end of the `bridge` row: the stack's own topic of `P` in the run's
+/// namespace. The sender publishes it for its bridge; the receiver
+/// subscribes to what the other root's bridge republishes. Each end has only
+/// its own port: the peer across the bridge is not an iceoryx2 port here.
+struct StackTopic<P: Payload> {
+    _stack: Stack,
+    port: StackPort<P>,
+}
+
+enum StackPort<P: Payload> {
+    Sender(mfnav_plumbing::Publisher<P>),
+    Receiver(mfnav_plumbing::Subscriber<P>),
+}
+
+impl<P: Payload> StackTopic<P> {
+    fn open(args: &EndpointArgs) -> anyhow::Result<Self> {
+        let node_name = format!("bench-{:?}", args.role).to_lowercase();
+        let stack = Stack::open(&args.namespace, &node_name)?;
+        let port = match args.role {
+            Role::Ping => StackPort::Sender(stack.publisher::<P>()?),
+            Role::Pong => StackPort::Receiver(stack.subscriber::<P>()?),
+        };
+        ready("");
+        Ok(Self {
+            _stack: stack,
+            port,
+        })
+    }
+
+    /// The receiving end's subscriber.
+    fn subscriber(&self) -> anyhow::Result<&mfnav_plumbing::Subscriber<P>> {
+        match &self.port {
+            StackPort::Receiver(s) => Ok(s),
+            StackPort::Sender(_) => bail!("the sending end of the bridge row has no subscriber"),
+        }
+    }
+}
+
+impl<P: Payload> Link for StackTopic<P> {
+    fn connect(&mut self) -> anyhow::Result<()> {
+        match &self.port {
+            StackPort::Sender(p) => await_peer("the local bridge's subscriber", || {
+                p.subscriber_count() >= 1
+            }),
+            StackPort::Receiver(s) => {
+                await_peer("the remote bridge's publisher", || s.publisher_count() >= 1)
+            }
+        }
+    }
+    fn send(&mut self) -> anyhow::Result<()> {
+        self.send_with(false)
+    }
+    fn send_fresh(&mut self) -> anyhow::Result<()> {
+        self.send_with(true)
+    }
+    fn recv(&mut self) -> anyhow::Result<(u64, u64)> {
+        bail!("the bridge row is one way: its receiver waits in a WaitLoop")
+    }
+}
+
+impl<P: Payload> StackTopic<P> {
+    fn send_with(&mut self, fresh: bool) -> anyhow::Result<()> {
+        match &mut self.port {
+            StackPort::Sender(p) => publish_stamped(p, fresh),
+            StackPort::Receiver(_) => bail!("the receiving end of the bridge row does not send"),
+        }
     }
 }
 

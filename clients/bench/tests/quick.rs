@@ -12,9 +12,11 @@ fn bin_dir() -> PathBuf {
         .to_path_buf()
 }
 
-/// Builds the stack's processes next to the endpoint binary.
+/// Builds the stack's processes (and `mfnav`, whose bridge the bridge row
+/// runs) next to the endpoint binary.
 fn build_stack(dir: &std::path::Path) {
     for b in [
+        "mfnav",
         "mfnav-sim-driver",
         "mfnav-estimator",
         "mfnav-navigator",
@@ -175,12 +177,21 @@ fn quick_mode_writes_complete_and_sane_json() {
         "udp-bincode",
         "zenoh-tcp",
         "zenoh-shm",
+        "bridge",
     ] {
         assert!(
             transports.iter().any(|e| e["name"] == name),
             "{name} missing"
         );
     }
+    // The bridge's added latency is checked against the bound.
+    let targets = json["targets"].as_array().expect("a targets list");
+    assert!(
+        targets.iter().any(|t| t["target"]
+            .as_str()
+            .is_some_and(|s| s.starts_with("bridge p50 - plumbing-event p50"))),
+        "no target for the bridge's added latency: {targets:?}"
+    );
     assert!(
         !transports
             .iter()

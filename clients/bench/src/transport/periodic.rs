@@ -26,11 +26,24 @@ pub(super) fn run<P: Payload>(args: &EndpointArgs, period: Duration) -> anyhow::
         (Role::Pong, Transport::ZenohTcp | Transport::ZenohShm) => {
             receive_blocking(zenoh_link::ZenohLink::<P>::open(args)?, args)
         }
+        (Role::Ping, Transport::Bridge) => {
+            // Samples sent before Zenoh's link and routes are up are lost:
+            // the sender sends a warm-up's worth more than the receiver
+            // counts, so such losses only shorten the warm-up.
+            send(StackTopic::<P>::open(args)?, period, total + args.warmup)
+        }
+        (Role::Pong, Transport::Bridge) => {
+            let mut link = StackTopic::<P>::open(args)?;
+            link.connect()?;
+            receive_plumbing(link.subscriber()?, args, Wake::Event)
+        }
         (Role::Ping, t) if t.periodic_wake().is_some() => {
             send(PlumbingBusy::<P>::open(args)?, period, total)
         }
         (Role::Pong, t) if let Some(wake) = t.periodic_wake() => {
-            receive_plumbing(PlumbingBusy::<P>::open(args)?, args, wake)
+            let mut link = PlumbingBusy::<P>::open(args)?;
+            link.connect()?;
+            receive_plumbing(&link.subscriber, args, wake)
         }
         (_, t) => bail!("{t} has no periodic mode"),
     }
@@ -112,25 +125,26 @@ fn receive_blocking(mut link: impl Link, args: &EndpointArgs) -> anyhow::Result<
     Ok(rec)
 }
 
+/// Receives `warmup + iterations` samples on `subscriber` (connected),
+/// waiting with `wake`.
 fn receive_plumbing<P: Payload>(
-    mut link: PlumbingBusy<P>,
+    subscriber: &mfnav_plumbing::Subscriber<P>,
     args: &EndpointArgs,
     wake: Wake,
 ) -> anyhow::Result<Recorded> {
-    link.connect()?;
     let total = args.warmup + args.iterations;
     let mut rec = Recorded::default();
     let mut cpu = CpuMeter::default();
     let mut i = 0u64;
     let mut waits = WaitLoop::new();
-    waits.subscriber(&link.subscriber, Some(PEER_TIMEOUT), wake);
+    waits.subscriber(subscriber, Some(PEER_TIMEOUT), wake);
     waits.try_run(|event| -> anyhow::Result<Control> {
         match event {
             LoopEvent::Ready(_) => {
                 // Every sample drained counts: a late wake-up (or two
                 // sender ticks close together) finds two, and counting one
                 // would leave the receiver waiting for a sample never sent.
-                link.subscriber.drain(|m| {
+                subscriber.drain(|m| {
                     let (stamp, rx) = (m.header().stamp_ns, now_ns());
                     if i >= args.warmup && i < total {
                         rec.oneway.push(rx.saturating_sub(stamp));
