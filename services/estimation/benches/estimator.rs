@@ -152,28 +152,28 @@ fn dead_reckoning_predict(bencher: Bencher) {
     bencher.bench_local(|| f.predict_delta(black_box(Pose2::new(0.2, 0.01, 0.02))));
 }
 
-/// With `heading_and_wall_ahead`: the waypoint gives its wall's direction
-/// and the heading feedback is on (`paper+heading`), and a corner 19 m
-/// ahead has its end wall in the scan, so the wall-ahead feedback runs too.
-/// `N` is the self-position filter's particle count: the defaults' 5000 and
-/// the 2000 the cycle bound of the heading feedback is stated for.
-#[divan::bench(args = [false, true], consts = [2000, 5000])]
-fn waypoint_measurement_and_feedback<const N: usize>(
-    bencher: Bencher,
-    heading_and_wall_ahead: bool,
-) {
+/// `feedback`: `position` is the paper's feedback (the wall's distance);
+/// `heading` adds the heading from the wall (the waypoint gives its wall's
+/// direction, `paper+heading`); `heading+wall-ahead` also has a corner 19 m
+/// ahead whose end wall is in the scan, so the wall-ahead feedback runs too
+/// (the most work a cycle does). `N` is the self-position filter's particle
+/// count: the defaults' 5000 and the 2000 the cycle bound is stated for.
+#[divan::bench(args = ["position", "heading", "heading+wall-ahead"], consts = [2000, 5000])]
+fn waypoint_measurement_and_feedback<const N: usize>(bencher: Bencher, feedback: &str) {
+    let heading = feedback != "position";
+    let wall_ahead = feedback == "heading+wall-ahead";
     // Wall along y = 0, waypoint 1 m from it, robot 2 m from it, a 1081-beam
     // scan of the wall; every cycle has a motion update, so feedback runs.
     let mut waypoints = vec![Waypoint {
         position: Point2::new(1000.0, 1.0),
         constraint: Constraint::Wall { d: 1.0 },
-        wall_yaw: heading_and_wall_ahead.then_some(std::f64::consts::FRAC_PI_2),
+        wall_yaw: heading.then_some(std::f64::consts::FRAC_PI_2),
         corner_yaws: None,
     }];
     let mut params = EstimatorParams::default();
     params.pose.particles = N;
-    if heading_and_wall_ahead {
-        params.waypoint.heading_feedback = true;
+    params.waypoint.heading_feedback = heading;
+    if wall_ahead {
         waypoints.push(Waypoint {
             position: Point2::new(1019.0, 1.0),
             constraint: Constraint::Corner { d_x: 1.0, d_y: 1.0 },
@@ -214,7 +214,7 @@ fn waypoint_measurement_and_feedback<const N: usize>(
                     } else {
                         f32::INFINITY
                     };
-                    let end = if heading_and_wall_ahead && a.cos() > 0.05 {
+                    let end = if wall_ahead && a.cos() > 0.05 {
                         (1020.0 - x) as f32 / a.cos()
                     } else {
                         f32::INFINITY
