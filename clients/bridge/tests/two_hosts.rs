@@ -10,7 +10,8 @@
 //!
 //! `mfnav echo --receive-time` on both hosts gives every sample's arrival on
 //! this machine's one monotonic clock, so the bridge's added latency is B's
-//! arrival minus A's, per sequence number. Then the remote bridge is killed,
+//! arrival minus A's, per sequence number; `mfnav record` on B writes 5 s of
+//! both topics to an MCAP file meanwhile. Then the remote bridge is killed,
 //! and later (a new one running) the link is cut; A's rates and its
 //! scan -> cmd_vel latency must not change.
 
@@ -275,10 +276,35 @@ fn a_remote_host_gets_pose_and_scan_through_bridges_and_losing_it_leaves_the_sta
     );
     let settle = |d: f64| std::thread::sleep(Duration::from_secs_f64(d));
     settle(1.0);
+    // `mfnav record` on the remote host, through its bridge, during phase 1.
+    let recording = dir.join("remote.mcap");
+    let record_json = dir.join("remote-record.json");
+    let mut recorder = {
+        let mut c = b.command(&mfnav);
+        c.arg("record")
+            .arg("-o")
+            .arg(&recording)
+            .args([
+                "--namespace",
+                &ns,
+                "--topics",
+                "scan,pose",
+                "--duration-s",
+                "5",
+            ])
+            .arg("--json")
+            .arg(&record_json);
+        Child::spawn("record on B", c).unwrap()
+    };
     let p1 = (now_ns(), {
         settle(8.0);
         now_ns()
     });
+    let recorded = recorder.wait_timeout(Duration::from_secs(20));
+    assert!(
+        recorded.is_some_and(|s| s.success()),
+        "mfnav record on host B: {recorded:?}"
+    );
 
     // Kill the remote bridge.
     remote.signal(libc::SIGKILL);
@@ -326,8 +352,23 @@ fn a_remote_host_gets_pose_and_scan_through_bridges_and_losing_it_leaves_the_sta
     let b_scans = arrivals(&mut b_scan, "seq");
     let b_poses = arrivals(&mut b_pose, "seq");
 
+    // What B's recorder wrote: 5 s of both topics at the stack's 40 Hz.
+    let summary: Value = serde_json::from_slice(&std::fs::read(&record_json).unwrap()).unwrap();
+    for topic in ["scan", "pose"] {
+        let n = summary["samples"][topic].as_u64().unwrap_or(0);
+        assert!(n >= 180, "B recorded {n} {topic} samples in 5 s: {summary}");
+    }
+    assert_eq!(summary["malformed_dropped"], 0, "{summary}");
+    assert!(
+        std::fs::metadata(&recording).unwrap().len() > 100_000,
+        "{summary}"
+    );
+
     // Phase 1: B gets (nearly) every sample A has, with little added latency.
-    let mut report = Vec::new();
+    let mut report = vec![format!(
+        "mfnav record on B, 5 s: {} scans, {} poses",
+        summary["samples"]["scan"], summary["samples"]["pose"]
+    )];
     let mut failures: Vec<String> = Vec::new();
     let mut check = |ok: bool, what: String| {
         if !ok {
