@@ -410,7 +410,7 @@ impl TransportRun<'_> {
             None,
         );
         let _bridges = if self.transport == Transport::Bridge {
-            let bridges = BridgePair::start(self.endpoint, self.dir, &self.namespace, &tag)?;
+            let bridges = BridgePair::start(self.endpoint, self.dir, &self.namespace)?;
             pong_cmd.env(mfnav_plumbing::ICEORYX2_CONFIG_ENV, &bridges.remote_root);
             ping_env = Some(bridges.local_root.clone());
             Some(bridges)
@@ -479,7 +479,7 @@ struct BridgePair {
 }
 
 impl BridgePair {
-    fn start(endpoint: &Path, dir: &Path, namespace: &str, tag: &str) -> anyhow::Result<Self> {
+    fn start(endpoint: &Path, dir: &Path, namespace: &str) -> anyhow::Result<Self> {
         let mfnav = endpoint.with_file_name("mfnav");
         if !mfnav.exists() {
             bail!(
@@ -488,26 +488,12 @@ impl BridgePair {
                 mfnav.display()
             );
         }
-        let root = |side: &str| -> anyhow::Result<PathBuf> {
-            // Short: iceoryx2 names Unix sockets under the root, and a
-            // socket's path has at most 107 bytes.
-            let root = dir.join(format!("i2{side}"));
-            std::fs::create_dir_all(&root)
-                .with_context(|| format!("creating {}", root.display()))?;
-            let config = dir.join(format!("{tag}-iceoryx2-{side}.toml"));
-            // A prefix of its own too: shared-memory objects are named by it.
-            let prefix = format!("mfbench{}{side}_", std::process::id());
-            std::fs::write(
-                &config,
-                format!(
-                    "[global]\nroot-path = \"{}/\"\nprefix = \"{prefix}\"\n",
-                    root.display()
-                ),
-            )
-            .with_context(|| format!("writing {}", config.display()))?;
-            Ok(config)
+        let root = |side: &str| {
+            mfnav_plumbing::write_own_iceoryx2_root(dir, side)
+                .with_context(|| format!("writing an iceoryx2 root in {}", dir.display()))
         };
-        let (local_root, remote_root) = (root("a")?, root("b")?);
+        // Short names: the root holds Unix sockets (see the function).
+        let (local_root, remote_root) = (root("i2a")?, root("i2b")?);
         let port = std::net::TcpListener::bind("127.0.0.1:0")
             .and_then(|l| l.local_addr())
             .context("finding a free loopback port for the bridges")?

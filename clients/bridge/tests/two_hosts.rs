@@ -120,19 +120,8 @@ struct Host {
 
 impl Host {
     fn new(dir: &Path, name: &str, netns: Option<String>) -> Self {
-        let root = dir.join(format!("iceoryx2-{name}"));
-        std::fs::create_dir_all(&root).unwrap();
-        let config = dir.join(format!("iceoryx2-{name}.toml"));
-        // A prefix of its own too: shared memory objects are named by it.
-        let prefix = format!("mfb{}{name}_", std::process::id());
-        std::fs::write(
-            &config,
-            format!(
-                "[global]\nroot-path = \"{}/\"\nprefix = \"{prefix}\"\n",
-                root.display()
-            ),
-        )
-        .unwrap();
+        let config =
+            mfnav_plumbing::write_own_iceoryx2_root(dir, &format!("iceoryx2-{name}")).unwrap();
         Host {
             iceoryx2_config: config,
             netns,

@@ -56,6 +56,29 @@ pub use ipc_types;
 /// the two ends of a bridge test) on one host then share no shared memory.
 pub const ICEORYX2_CONFIG_ENV: &str = "MFNAV_ICEORYX2_CONFIG";
 
+/// Writes an iceoryx2 configuration for a root of its own, `<dir>/<name>/`
+/// with a prefix of its own (shared-memory objects are named by it), and
+/// returns the file's path, for [`ICEORYX2_CONFIG_ENV`]. Keep `dir` short:
+/// iceoryx2 names Unix sockets under the root, and a socket's path has at
+/// most 107 bytes.
+pub fn write_own_iceoryx2_root(
+    dir: &std::path::Path,
+    name: &str,
+) -> std::io::Result<std::path::PathBuf> {
+    let root = dir.join(name);
+    std::fs::create_dir_all(&root)?;
+    let config = dir.join(format!("{name}.iceoryx2.toml"));
+    let prefix = format!("mf{}{name}_", std::process::id());
+    std::fs::write(
+        &config,
+        format!(
+            "[global]\nroot-path = \"{}/\"\nprefix = \"{prefix}\"\n",
+            root.display()
+        ),
+    )?;
+    Ok(config)
+}
+
 /// Loads the iceoryx2 configuration named by [`ICEORYX2_CONFIG_ENV`], once
 /// per process and before anything reads iceoryx2's global configuration
 /// (every port and listing of the plumbing calls it first). Without the
