@@ -3,7 +3,13 @@ Foxglove WebSocket client (tests/foxglove_ws.py, written from the protocol's
 specification, not the Rust SDK the view uses)."""
 
 import math
+import os
+import shutil
+import socket
+import tempfile
 import time
+
+import pytest
 
 from conftest import (
     WORLD, reaches_map, rust_bin, stack_args, unique_namespace, wait_for_subscribers,
@@ -141,3 +147,72 @@ def test_mfnav_view_serves_the_stack_to_an_independent_foxglove_client(procs):
         late.subscribe({"/map"})
         again = collect(late, 2.0)
     assert len(again.get("/map", [])) == 1
+
+
+@pytest.fixture
+def short_dir():
+    """A directory with a short path, removed after the test's processes end
+    (it is set up before ``procs``, so torn down after it). iceoryx2 names
+    Unix sockets under a root, and a socket's path has at most 107 bytes."""
+    d = tempfile.mkdtemp(prefix="mfrv")
+    yield d
+    shutil.rmtree(d, ignore_errors=True)
+
+
+def test_mfnav_view_on_a_remote_host_shows_what_its_bridge_brings(short_dir, procs):
+    """The operator's side: `mfnav view` in an iceoryx2 root of its own (a
+    second "host"), fed only by a bridge from the stack's root."""
+    ns = unique_namespace("rview")
+    root = f"{short_dir}/i2b"
+    config = f"{short_dir}/i2b.toml"
+    os.makedirs(root)
+    with open(config, "w") as f:
+        f.write(f'[global]\nroot-path = "{root}/"\nprefix = "mfrv{os.getpid()}_"\n')
+    remote = {"MFNAV_ICEORYX2_CONFIG": config}
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        endpoint = f"tcp/127.0.0.1:{s.getsockname()[1]}"
+
+    topics = ["pose", "scan", "particles"]
+    out = sum((["--out", t] for t in topics), [])
+    procs("bridge A", [rust_bin("mfnav"), "bridge", "--namespace", ns, *out,
+                       "--listen", endpoint, "--no-multicast", "--report-s", "0"])
+    into = sum((["--in", t] for t in topics), [])
+    procs("bridge B", [rust_bin("mfnav"), "bridge", "--namespace", ns, *into,
+                       "--connect", endpoint, "--no-multicast", "--report-s", "0"], env=remote)
+    view = procs("view", [
+        rust_bin("mfnav"), "view", "--namespace", ns, "--port", "0",
+        "--map", WORLD / "map.yaml", "--waypoints", WORLD / "waypoints.yaml",
+    ], env=remote)
+    line = view.wait_for_line(lambda l: l.startswith("mfnav view: ws://"), 60)
+    assert line, "mfnav view did not say where it serves"
+    url = line.split()[2]
+    estimator, navigator, sim = stack_args(ns, mode="realtime")
+    procs("estimator", estimator)
+    procs("navigator", navigator)
+    # Bridge A subscribes to the stack's topics before the world starts.
+    wait_for_subscribers(ns, "scan", 3)
+    wait_for_subscribers(ns, "pose", 2)
+    procs("sim", sim + ["--time-limit-s", "120"])
+
+    with FoxgloveClient(url) as client:
+        client.wait_for_channels(SCHEMAS, 10)
+        client.subscribe(set(SCHEMAS))
+        # Until Zenoh's routes are up the view has nothing to send.
+        collect(client, 2.0)
+        got = collect(client, WINDOW_S)
+
+    def rate(topic):
+        t = [r for _, r, _ in got[topic]]
+        return (len(t) - 1) / (t[-1] - t[0])
+
+    print({t: f"{rate(t):.1f} Hz" for t in got if len(got[t]) > 1})
+    for topic, least in [("/scan", 35.0), ("/pose", 35.0), ("/particles", 1.5)]:
+        assert topic in got and len(got[topic]) > 1, f"nothing on {topic}; got {sorted(got)}"
+        assert rate(topic) >= least, f"{topic}: {rate(topic):.1f} Hz < {least}"
+    # Only what the bridge brings: the stack's other topics never reach
+    # the remote root.
+    for topic in ("/odom", "/cmd_vel", "/ground_truth"):
+        assert topic not in got, f"{topic} reached the remote view without a bridge"
+    scan = got["/scan"][-1][2]
+    assert scan.frame_id == "laser" and len(scan.ranges) > 100
