@@ -35,6 +35,8 @@ impl Stack {
         validate_namespace(namespace)?;
         crate::quiet_iceoryx2();
         crate::load_iceoryx2_config()?;
+        // From here on SIGINT/SIGTERM are recorded, not fatal.
+        crate::signals::install_termination_handler();
         let name = NodeName::new(node_name).map_err(|e| PlumbingError::Node {
             node: node_name.to_string(),
             reason: format!("{e:?}"),

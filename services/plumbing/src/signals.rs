@@ -5,6 +5,41 @@
 //! ran on is the one whose wait is interrupted; [`crate::WaitLoop`] also
 //! looks at the record on a slow tick, so a signal taken by another thread
 //! (a library's worker) still ends the loop, within that tick.
+//!
+//! The handler is installed on first use; until then SIGINT and SIGTERM
+//! have their default action and end the process at once, without
+//! releasing its ports. [`crate::Stack::open`] installs it, so a process
+//! that has its ports has the handler.
+
+use iceoryx2_bb_posix::signal::{NonFatalFetchableSignal, SignalHandler};
+use std::sync::atomic::{AtomicU8, Ordering};
+
+/// A termination request found in the handler's record before a loop asked
+/// for it: 0 none, 1 SIGINT, 2 SIGTERM.
+static PENDING: AtomicU8 = AtomicU8::new(0);
+
+/// Installs iceoryx2's SIGINT/SIGTERM handler now. A request it finds
+/// already recorded is kept for the next [`crate::WaitLoop`].
+pub fn install_termination_handler() {
+    match SignalHandler::last_signal() {
+        Some(NonFatalFetchableSignal::Interrupt) => PENDING.store(1, Ordering::SeqCst),
+        Some(NonFatalFetchableSignal::Terminate) => PENDING.store(2, Ordering::SeqCst),
+        _ => {}
+    }
+}
+
+/// SIGINT or SIGTERM received since the last call (kept or recorded), if
+/// any; other recorded signals are dropped.
+pub(crate) fn take_termination() -> Option<NonFatalFetchableSignal> {
+    match PENDING.swap(0, Ordering::SeqCst) {
+        1 => Some(NonFatalFetchableSignal::Interrupt),
+        2 => Some(NonFatalFetchableSignal::Terminate),
+        _ => match SignalHandler::last_signal() {
+            s @ Some(NonFatalFetchableSignal::Interrupt | NonFatalFetchableSignal::Terminate) => s,
+            _ => None,
+        },
+    }
+}
 
 /// Runs `f` with SIGINT and SIGTERM blocked in this thread (threads started
 /// in `f` inherit the mask), then restores the mask. A process that starts

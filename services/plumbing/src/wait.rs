@@ -7,7 +7,7 @@ use crate::wake::{AdaptiveSpin, ArrivalPredictor, Found, Wake};
 use iceoryx2::port::listener::Listener;
 use iceoryx2::prelude::*;
 use iceoryx2::waitset::WaitSetRunResult;
-use iceoryx2_bb_posix::signal::{NonFatalFetchableSignal, SignalHandler};
+use iceoryx2_bb_posix::signal::NonFatalFetchableSignal;
 use ipc_types::Message;
 use std::time::Duration;
 
@@ -235,7 +235,7 @@ impl<'a> WaitLoop<'a> {
                 // epoll wait with EINTR, SIGCONT and SIGCHLD included. Only
                 // SIGINT and SIGTERM end the loop: a process resumed after
                 // SIGSTOP keeps running.
-                WaitSetRunResult::Interrupt => match SignalHandler::last_signal() {
+                WaitSetRunResult::Interrupt => match crate::signals::take_termination() {
                     Some(NonFatalFetchableSignal::Interrupt) => break WaitSetRunResult::Interrupt,
                     Some(NonFatalFetchableSignal::Terminate) => {
                         break WaitSetRunResult::TerminationRequest;
@@ -244,7 +244,7 @@ impl<'a> WaitLoop<'a> {
                 },
                 other => break other,
             }
-            match SignalHandler::last_signal() {
+            match crate::signals::take_termination() {
                 Some(NonFatalFetchableSignal::Interrupt) => break WaitSetRunResult::Interrupt,
                 Some(NonFatalFetchableSignal::Terminate) => {
                     break WaitSetRunResult::TerminationRequest;
