@@ -61,15 +61,21 @@ def collect(client, seconds):
     return got
 
 
-def test_mfnav_view_serves_the_stack_to_an_independent_foxglove_client(procs):
-    ns = unique_namespace("view")
+def start_view(procs, ns, env=None):
+    """`mfnav view` of namespace ``ns`` with the world's map and waypoints;
+    returns the WebSocket URL it says it serves on."""
     view = procs("view", [
         rust_bin("mfnav"), "view", "--namespace", ns, "--port", "0",
         "--map", WORLD / "map.yaml", "--waypoints", WORLD / "waypoints.yaml",
-    ])
+    ], env=env)
     line = view.wait_for_line(lambda l: l.startswith("mfnav view: ws://"), 60)
     assert line, "mfnav view did not say where it serves"
-    url = line.split()[2]
+    return line.split()[2]
+
+
+def test_mfnav_view_serves_the_stack_to_an_independent_foxglove_client(procs):
+    ns = unique_namespace("view")
+    url = start_view(procs, ns)
     estimator, navigator, sim = stack_args(ns, mode="realtime")
     procs("estimator", estimator)
     procs("navigator", navigator)
@@ -180,13 +186,7 @@ def test_mfnav_view_on_a_remote_host_shows_what_its_bridge_brings(short_dir, pro
     into = sum((["--in", t] for t in topics), [])
     procs("bridge B", [rust_bin("mfnav"), "bridge", "--namespace", ns, *into,
                        "--connect", endpoint, "--no-multicast", "--report-s", "0"], env=remote)
-    view = procs("view", [
-        rust_bin("mfnav"), "view", "--namespace", ns, "--port", "0",
-        "--map", WORLD / "map.yaml", "--waypoints", WORLD / "waypoints.yaml",
-    ], env=remote)
-    line = view.wait_for_line(lambda l: l.startswith("mfnav view: ws://"), 60)
-    assert line, "mfnav view did not say where it serves"
-    url = line.split()[2]
+    url = start_view(procs, ns, env=remote)
     estimator, navigator, sim = stack_args(ns, mode="realtime")
     procs("estimator", estimator)
     procs("navigator", navigator)
