@@ -12,6 +12,7 @@ use std::collections::HashSet;
 
 type PubSubPort<M> = iceoryx2::port::publisher::Publisher<ipc::Service, M, ()>;
 type SubPort<M> = iceoryx2::port::subscriber::Subscriber<ipc::Service, M, ()>;
+type RawSample<M> = iceoryx2::sample::Sample<ipc::Service, M, ()>;
 type PubSubService<M> =
     iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, M, ()>;
 type EventService = iceoryx2::service::port_factory::event::PortFactory<ipc::Service>;
@@ -174,6 +175,7 @@ impl Stack {
             factory: pubsub,
             port,
             listener,
+            taken: RefCell::new(None),
             dropped: Cell::new(0),
             received: Cell::new(0),
             warnings: Throttle::per_second(),
@@ -473,7 +475,7 @@ pub struct Drained {
 /// held, the publisher cannot reuse its memory (iceoryx2 counts the loan), so
 /// holding one per subscriber is safe; drop it to return it.
 pub struct Received<M: Message> {
-    sample: iceoryx2::sample::Sample<ipc::Service, M, ()>,
+    sample: RawSample<M>,
 }
 
 impl<M: Message> std::ops::Deref for Received<M> {
@@ -497,6 +499,10 @@ pub struct Subscriber<M: Message> {
     factory: PubSubService<M>,
     port: SubPort<M>,
     listener: Listener<ipc::Service>,
+    /// A sample [`Subscriber::poll`] took from the buffer and no receive has
+    /// handed out yet (at most one: with the one a process holds, iceoryx2's
+    /// borrow limit of two is kept).
+    taken: RefCell<Option<RawSample<M>>>,
     dropped: Cell<u64>,
     received: Cell<u64>,
     warnings: Throttle,
@@ -518,11 +524,7 @@ impl<M: Message> Subscriber<M> {
     /// most once per second.
     pub fn drain(&self, mut on_sample: impl FnMut(&M)) -> Result<Drained, PlumbingError> {
         let mut counts = Drained::default();
-        while let Some(sample) = self.port.receive().map_err(|e| PlumbingError::Receive {
-            service: self.service.clone(),
-            reason: format!("{e:?}"),
-        })? {
-            self.received.set(self.received.get() + 1);
+        while let Some(sample) = self.receive_raw()? {
             match sample.payload().validate() {
                 Ok(()) => {
                     counts.delivered += 1;
@@ -542,11 +544,7 @@ impl<M: Message> Subscriber<M> {
     /// the returned guard is dropped; malformed samples before it are dropped
     /// and counted as in [`Subscriber::drain`].
     pub fn next(&self) -> Result<Option<Received<M>>, PlumbingError> {
-        while let Some(sample) = self.port.receive().map_err(|e| PlumbingError::Receive {
-            service: self.service.clone(),
-            reason: format!("{e:?}"),
-        })? {
-            self.received.set(self.received.get() + 1);
+        while let Some(sample) = self.receive_raw()? {
             match sample.payload().validate() {
                 Ok(()) => return Ok(Some(Received { sample })),
                 Err(e) => {
@@ -601,7 +599,46 @@ impl<M: Message> Subscriber<M> {
     /// shared memory, no syscall. A connection failure also answers true, so
     /// that the caller's `drain` reports it.
     pub fn has_samples(&self) -> bool {
-        self.port.has_samples().unwrap_or(true)
+        self.taken.borrow().is_some() || self.port.has_samples().unwrap_or(true)
+    }
+
+    /// Like [`Subscriber::has_samples`], for a process that polls its
+    /// buffer (the wait loop's poll windows): the oldest pending sample is
+    /// taken from the buffer already and kept for the next `drain`, `next`
+    /// or `replace_with_latest`. Polling by receiving keeps the receive path
+    /// in this core's caches while the process waits, so the sample is
+    /// handed over at once when it comes; found by `has_samples`, the
+    /// receive that follows took 2-6 us on this machine class from a core
+    /// woken shortly before (`mfnav bench`, periodic runs).
+    pub fn poll(&self) -> bool {
+        if self.taken.borrow().is_some() {
+            return true;
+        }
+        match self.port.receive() {
+            Ok(Some(sample)) => {
+                *self.taken.borrow_mut() = Some(sample);
+                true
+            }
+            Ok(None) => false,
+            // The next receive reports it.
+            Err(_) => true,
+        }
+    }
+
+    /// The sample [`Subscriber::poll`] took, else the oldest in the buffer;
+    /// counted as received.
+    fn receive_raw(&self) -> Result<Option<RawSample<M>>, PlumbingError> {
+        let sample = match self.taken.borrow_mut().take() {
+            Some(s) => Some(s),
+            None => self.port.receive().map_err(|e| PlumbingError::Receive {
+                service: self.service.clone(),
+                reason: format!("{e:?}"),
+            })?,
+        };
+        if sample.is_some() {
+            self.received.set(self.received.get() + 1);
+        }
+        Ok(sample)
     }
 
     /// Busy-polls until a valid sample arrives and hands it to `on_sample`.

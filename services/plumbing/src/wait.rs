@@ -129,8 +129,10 @@ impl<'a> WaitLoop<'a> {
             listener: subscriber.listener(),
             deadline,
             wake,
+            // Polled by receiving (the sample waits in the subscriber for
+            // the callback's drain), not by `has_samples`.
             probe: (wake != Wake::Event)
-                .then(|| Box::new(move || subscriber.has_samples()) as Box<dyn Fn() -> bool + 'a>),
+                .then(|| Box::new(move || subscriber.poll()) as Box<dyn Fn() -> bool + 'a>),
         });
         self.inputs.len() - 1
     }
@@ -432,12 +434,14 @@ impl<'l, 'a> Poller<'l, 'a> {
             return Control::Continue;
         }
         let now = monotonic_ns();
+        // The sample first, the learning after it (as in the poll windows).
+        let control = on_event(LoopEvent::Ready(i));
         match &mut self.learners[i] {
             Learner::Predictive(p) => p.arrived(now, Found::Event),
             Learner::Adaptive(a) => a.arrived(now, Found::Event),
             Learner::None => {}
         }
-        if on_event(LoopEvent::Ready(i)) == Control::Stop {
+        if control == Control::Stop {
             return Control::Stop;
         }
         self.after_sample(i, on_event)
@@ -470,8 +474,9 @@ impl<'l, 'a> Poller<'l, 'a> {
             let Some(t) = found else {
                 return Control::Continue;
             };
+            let control = on_event(LoopEvent::Ready(i));
             a.arrived(t, Found::Polling);
-            if on_event(LoopEvent::Ready(i)) == Control::Stop {
+            if control == Control::Stop {
                 return Control::Stop;
             }
         }
@@ -505,9 +510,13 @@ impl<'l, 'a> Poller<'l, 'a> {
                     continue;
                 }
                 if self.inputs[i].has_samples() {
+                    // The sample first, the learning after it: on a core
+                    // woken shortly before, the learning's cold code costs
+                    // microseconds.
+                    let control = on_event(LoopEvent::Ready(i));
                     p.arrived(now, Found::Polling);
                     p.polled(now.saturating_sub(start));
-                    if on_event(LoopEvent::Ready(i)) == Control::Stop {
+                    if control == Control::Stop {
                         return Control::Stop;
                     }
                     // The sender notifies right after the sample: wait for

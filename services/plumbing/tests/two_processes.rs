@@ -294,3 +294,46 @@ fn a_held_sample_is_replaced_by_the_newest_without_exceeding_the_borrows() {
     assert!(!subscriber.replace_with_latest(&mut held).unwrap());
     assert_eq!(held.as_ref().map(|s| s.pose.x), Some(4.0));
 }
+
+#[test]
+fn a_sample_taken_by_polling_is_handed_out_once_in_order_beside_a_held_one() {
+    let ns = unique_namespace("poll");
+    let stack = Stack::open(&ns, "both").unwrap();
+    let publisher = stack.publisher::<Odometry>().unwrap();
+    let subscriber = stack.subscriber::<Odometry>().unwrap();
+    assert!(!subscriber.poll(), "nothing published yet");
+    publisher.publish_with(|m| m.pose.x = 1.0).unwrap();
+    let mut held = subscriber.next().unwrap();
+    assert_eq!(held.as_ref().map(|s| s.pose.x), Some(1.0));
+    // Polling while one is held takes the second iceoryx2 allows; polling
+    // again keeps it (no third borrow) and it counts as pending.
+    for x in [2.0, 3.0, 4.0] {
+        publisher.publish_with(|m| m.pose.x = x).unwrap();
+    }
+    assert!(subscriber.poll());
+    assert!(subscriber.poll());
+    assert!(subscriber.has_samples());
+    assert_eq!(
+        subscriber.received(),
+        1,
+        "a polled sample is not received yet"
+    );
+    // The polled one comes first, without a third borrow beside `held`.
+    let second = subscriber.next().unwrap();
+    assert_eq!(second.as_ref().map(|s| s.pose.x), Some(2.0));
+    held = second;
+    assert!(subscriber.replace_with_latest(&mut held).unwrap());
+    assert_eq!(held.as_ref().map(|s| s.pose.x), Some(4.0));
+    assert!(!subscriber.poll() && !subscriber.has_samples());
+    // Oldest first, whether taken by polling or still in the buffer.
+    for x in [5.0, 6.0] {
+        publisher.publish_with(|m| m.pose.x = x).unwrap();
+    }
+    assert!(subscriber.poll());
+    let mut seen = Vec::new();
+    let drained = subscriber.drain(|m| seen.push(m.pose.x)).unwrap();
+    assert_eq!(seen, [5.0, 6.0]);
+    assert_eq!(drained.delivered, 2);
+    assert_eq!(subscriber.received(), 6);
+    assert_eq!(subscriber.dropped(), 0);
+}
