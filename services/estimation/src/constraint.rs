@@ -52,9 +52,8 @@ pub enum NoMeasurement {
     /// `gate_sigmas` of the pose uncertainty: most likely the wrong wall.
     Implausible,
     /// Every straight segment near a wall waypoint with a `wall_yaw` crosses
-    /// the waypoint's wall (the end of the corridor, a side passage) or
-    /// faces the other way (the far side of the corridor): its distance
-    /// would move the pose by a wrong amount.
+    /// the waypoint's wall (the end of the corridor, a side passage): its
+    /// distance would move the pose along the corridor by a wrong amount.
     WrongWall,
 }
 
@@ -163,10 +162,9 @@ pub fn measure<R: Rng + ?Sized>(
 
 /// [`measure`] for a robot whose heading has standard deviation
 /// `heading_sd` (radians): a wall waypoint with a `wall_yaw` takes only a
-/// segment whose normal (towards the robot) is within `wall_angle_gate + 3
-/// heading_sd` of that direction, never one that crosses it nor the far
-/// side of a corridor, whose normal is opposite
-/// ([`NoMeasurement::WrongWall`]).
+/// segment whose normal is within `wall_angle_gate + 3 heading_sd` of that
+/// direction or of its opposite (the far side of a corridor), never one
+/// that crosses it ([`NoMeasurement::WrongWall`]).
 pub fn measure_with_heading<R: Rng + ?Sized>(
     points: &[Point2],
     waypoint: &Waypoint,
@@ -213,15 +211,9 @@ pub fn measure_with_heading<R: Rng + ?Sized>(
             }
             if let Some(yaw) = waypoint.wall_yaw {
                 let expected = Point2::new(yaw.cos(), yaw.sin());
-                let gate = (p.wall_angle_gate + 3.0 * heading_sd.max(0.0)).min(FRAC_PI_2);
-                // Only a wall whose free side faces the waypoint's way: a
-                // line's normal points to the robot, and the robot sees the
-                // waypoint's wall from the waypoint's side. The far side of
-                // a corridor is parallel too, but `d` from it is another
-                // position (off by the corridor's width less twice `d`),
-                // and it is the segment nearest the waypoint whenever the
-                // believed pose is off towards it.
-                lines.retain(|l| l.normal.dot(expected) >= gate.cos());
+                let gate = p.wall_angle_gate + 3.0 * heading_sd.max(0.0);
+                // Folded: the far side of a corridor (opposite normal) passes.
+                lines.retain(|l| l.normal.cross(expected).abs() <= gate.min(FRAC_PI_2).sin());
                 if lines.is_empty() {
                     return Err(NoMeasurement::WrongWall);
                 }

@@ -528,37 +528,6 @@ fn a_wall_waypoint_with_its_wall_direction_never_measures_the_crossing_wall() {
 }
 
 #[test]
-fn a_wall_waypoint_with_its_wall_direction_never_measures_the_far_side_of_its_corridor() {
-    // A corridor 2.2 m wide between y = 0 and y = 2.2; the waypoint 1.2 m
-    // from the wall at y = 0, so 1.0 m from the far one. The robot believes
-    // it is 0.3 m nearer the wall at y = 0 than it is: in the believed frame
-    // the walls are at y = -0.3 and y = 1.9, the far one nearer the waypoint.
-    let world = World::default()
-        .wall(p(-20.0, 0.0), p(40.0, 0.0))
-        .wall(p(-20.0, 2.2), p(40.0, 2.2));
-    let truth = Pose2::new(8.0, 1.1, 0.0);
-    let believed = Pose2::new(8.0, 0.8, 0.0);
-    let pts = believed_points(&world, truth, believed, 0.0);
-    let mut wp = wall_wp(10.0, 1.2, 1.2);
-    let params = WaypointParams::default();
-    // Without the direction the segment nearest the waypoint decides: the
-    // far wall, which puts the waypoint 1.2 m from the wrong wall.
-    let blind = measure(&pts, &wp, believed.position(), BIG, &params, &mut rng(5)).unwrap();
-    assert!(blind.constraints[0].line.normal.y < -0.99);
-    assert!(
-        (blind.measured.y - 0.7).abs() < 0.01,
-        "{:?}",
-        blind.measured
-    );
-    // With it (the normal from the wall at y = 0 to the waypoint points +y)
-    // the waypoint's own wall is measured: D 1.2 m from it, at y = 0.9.
-    wp.wall_yaw = Some(std::f64::consts::FRAC_PI_2);
-    let m = measure(&pts, &wp, believed.position(), BIG, &params, &mut rng(5)).unwrap();
-    assert!(m.constraints[0].line.normal.y > 0.99);
-    assert!((m.measured.y - 0.9).abs() < 0.01, "{:?}", m.measured);
-}
-
-#[test]
 fn the_wall_ahead_of_a_corner_fixes_the_position_along_the_corridor() {
     // A corridor along +x between y = 0 and y = 2.5, ending at x = 30. The
     // corner waypoint (20 m ahead of the robot) is 1 m from the end wall

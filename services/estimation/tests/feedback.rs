@@ -344,8 +344,9 @@ fn a_wall_with_a_known_direction_measures_the_heading() {
         "heading {:.2} deg with a 3 deg wall bias",
         biased.to_degrees()
     );
-    // Told the wall faces the other way, the measurement takes the wall
-    // that does (the corridor's far side): the heading is as good.
+    // A wall parallel to the waypoint's but facing the other way (the far
+    // side of a corridor, seen as the waypoint's wall) gives the heading
+    // just as well: half a turn away, folded back.
     let (far, applied) = heading_error_after_the_corridor(&corridor, std::f64::consts::PI);
     eprintln!(
         "told the wall faces the other way: {:.2} deg",

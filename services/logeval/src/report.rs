@@ -114,8 +114,7 @@ pub struct FeedbackComparison {
     /// wall fitted implied a correction beyond `gate_sigmas` (a wrong wall).
     pub implausible_rejected: f64,
     /// Cycles per ON run (mean) whose only walls near the waypoint crossed
-    /// its `wall_yaw` or faced the other way (the wall-direction gate,
-    /// `wall_angle_gate`).
+    /// its `wall_yaw` (the wall-direction gate, `wall_angle_gate`).
     pub wrong_wall_rejected: f64,
     /// Measurements per ON run (mean) not fed back because the pose was
     /// too uncertain (`max_pose_sigma`).
@@ -360,7 +359,7 @@ fn print_feedback(f: &FeedbackComparison) {
         f.on_waypoint_avg.1
     );
     println!(
-        "{:.1} feedback corrections per ON run, {:.3} ms CPU per scan; per ON run the gates rejected {:.1} implausible walls and {:.1} crossing or far-side walls, {:.1} measurements were not fed back (pose too uncertain); heading measurements {:.1} applied, {:.1} rejected",
+        "{:.1} feedback corrections per ON run, {:.3} ms CPU per scan; per ON run the gates rejected {:.1} implausible walls and {:.1} crossing walls, {:.1} measurements were not fed back (pose too uncertain); heading measurements {:.1} applied, {:.1} rejected",
         f.feedback_applied,
         f.on_cpu_ms_per_scan,
         f.implausible_rejected,
