@@ -13,9 +13,11 @@
 //! arrival minus A's, per sequence number; `mfnav record` on B writes 5 s of
 //! both topics to an MCAP file meanwhile. Then the remote bridge is killed,
 //! and later (a new one running) the link is cut; A's rates and its
-//! scan -> cmd_vel latency must not change.
+//! scan -> cmd_vel latency must not change. The machine's own stalls (a
+//! [`StallProbe`] in this process sees them too) are left out of that
+//! latency and counted.
 
-use mfnav_testkit::{Child, unique_namespace, workspace_binary};
+use mfnav_testkit::{Child, StallProbe, unique_namespace, workspace_binary};
 use serde_json::Value;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -171,21 +173,34 @@ fn rate(a: &HashMap<u64, u64>, from: u64, to: u64) -> f64 {
     n as f64 / ((to - from) as f64 * 1e-9)
 }
 
-/// scan -> cmd_vel latency (ms) of the commands that arrived in [from, to).
+/// scan -> cmd_vel latency (ms) of the commands that arrived in [from, to),
+/// leaving out those whose scan -> command interval overlaps a stall of the
+/// whole machine; also how many were left out.
 fn pipeline_ms(
     scans: &HashMap<u64, u64>,
     cmds: &HashMap<u64, u64>,
-    from: u64,
-    to: u64,
-) -> Vec<f64> {
-    cmds.iter()
+    (from, to): (u64, u64),
+    machine: &StallProbe,
+) -> (Vec<f64>, usize) {
+    let intervals: Vec<(u64, u64)> = cmds
+        .iter()
         .filter(|(_, t)| (from..to).contains(*t))
-        .filter_map(|(seq, t)| Some((*t as f64 - *scans.get(seq)? as f64) * 1e-6))
-        .collect()
+        .filter_map(|(seq, t)| Some((*scans.get(seq)?, *t)))
+        .collect();
+    let kept: Vec<f64> = intervals
+        .iter()
+        .filter(|(scan, cmd)| !machine.overlaps(*scan, *cmd))
+        .map(|(scan, cmd)| (*cmd as f64 - *scan as f64) * 1e-6)
+        .collect();
+    let left_out = intervals.len() - kept.len();
+    (kept, left_out)
 }
 
 #[test]
 fn a_remote_host_gets_pose_and_scan_through_bridges_and_losing_it_leaves_the_stack_alone() {
+    // 10 ms: the probe's 1 ms sleeps overshoot by well under a millisecond
+    // with the stack running; the machine's stalls seen here are 18-100 ms.
+    let machine = StallProbe::start(Duration::from_millis(10));
     let mfnav = workspace_binary("mfnav");
     for b in ["mfnav-estimator", "mfnav-navigator", "mfnav-sim-driver"] {
         workspace_binary(b);
@@ -403,15 +418,15 @@ fn a_remote_host_gets_pose_and_scan_through_bridges_and_losing_it_leaves_the_sta
     }
 
     // Phases 2 and 3: the local stack is unchanged.
-    let pipe1 = pipeline_ms(&a_scans, &a_cmds, p1.0, p1.1);
+    let (pipe1, out1) = pipeline_ms(&a_scans, &a_cmds, p1, &machine);
     let (p99_1, n1) = (percentile(pipe1.clone(), 0.99), pipe1.len());
     for (what, p) in [("remote bridge killed", p2), ("link cut", p3)] {
         let scan_hz = rate(&a_scans, p.0, p.1);
         let pose_hz = rate(&a_poses, p.0, p.1);
-        let pipe = pipeline_ms(&a_scans, &a_cmds, p.0, p.1);
+        let (pipe, left_out) = pipeline_ms(&a_scans, &a_cmds, p, &machine);
         let p99 = percentile(pipe.clone(), 0.99);
         report.push(format!(
-            "{what}: A scan {scan_hz:.1} Hz, pose {pose_hz:.1} Hz, scan->cmd_vel p99 {p99:.2} ms ({} cmds; with the remote host {p99_1:.2} ms, {n1} cmds)",
+            "{what}: A scan {scan_hz:.1} Hz, pose {pose_hz:.1} Hz, scan->cmd_vel p99 {p99:.2} ms ({} cmds, {left_out} left out for a machine stall; with the remote host {p99_1:.2} ms, {n1} cmds, {out1} left out)",
             pipe.len()
         ));
         check(
@@ -419,7 +434,18 @@ fn a_remote_host_gets_pose_and_scan_through_bridges_and_losing_it_leaves_the_sta
             format!("{what}: A's rates fell: scan {scan_hz:.1} Hz, pose {pose_hz:.1} Hz"),
         );
         // Not a speed figure (those are `mfnav bench`'s), a stall detector:
-        // a stack blocked by its bridge would show tens of ms.
+        // a stack blocked by its bridge would show tens of ms. A stall of
+        // the whole machine shows the same, so the commands it delayed are
+        // left out; there are a few in a run (one stall delays 2-4), and a
+        // machine that stalls under a tenth of the commands cannot be told
+        // from a bridge that does.
+        check(
+            left_out * 10 <= pipe.len(),
+            format!(
+                "{what}: the machine stalled during {left_out} of {} commands: too noisy to judge the stack",
+                pipe.len() + left_out
+            ),
+        );
         check(
             p99 <= 2.0 * p99_1 + 2.0,
             format!(
@@ -427,6 +453,12 @@ fn a_remote_host_gets_pose_and_scan_through_bridges_and_losing_it_leaves_the_sta
             ),
         );
     }
+    let stalls = machine.stalls();
+    report.push(format!(
+        "machine stalls seen by the test process (> 10 ms): {} (longest {:.0} ms)",
+        stalls.len(),
+        stalls.iter().map(|(a, b)| (b - a) as f64 * 1e-6).fold(0.0, f64::max)
+    ));
     let mode = if net.is_some() {
         "two network namespaces (veth)"
     } else {
