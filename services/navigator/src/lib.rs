@@ -142,6 +142,9 @@ fn run(args: Args) -> anyhow::Result<()> {
     let scan_in = waits.subscriber(&scans, Some(deadline), wake.of("scan"));
     let mut last_scan: Option<Received<LaserScan>> = None;
     let mut course: Option<CourseState> = None;
+    // Whether a pose has come: before any pose or scan, a missed deadline is
+    // a stack still starting (the estimator loads its map), not a fault.
+    let mut pose_seen = false;
 
     let exit = waits
         .try_run(|event| -> anyhow::Result<Control> {
@@ -154,6 +157,7 @@ fn run(args: Args) -> anyhow::Result<()> {
                     scans.replace_with_latest(&mut last_scan)?;
                     let mut pending = Vec::new();
                     poses.drain(|m| pending.push(*m))?;
+                    pose_seen |= !pending.is_empty();
                     let obstacles = last_scan
                         .as_ref()
                         .map(|s| scan_view(s).points_in_base())
@@ -179,8 +183,13 @@ fn run(args: Args) -> anyhow::Result<()> {
                     } else {
                         ("scan", StopReason::StaleScan)
                     };
+                    let started = pose_seen || last_scan.is_some();
                     if !navigator.held_for_deadline() {
-                        tracing::warn!(input, "deadline missed: stopping the robot");
+                        if started {
+                            tracing::warn!(input, "deadline missed: stopping the robot");
+                        } else {
+                            tracing::info!(input, "no {input} yet: the robot stays stopped");
+                        }
                     }
                     let answer = navigator.on_deadline_missed(reason);
                     publish(&status_pub, &cmd_pub, &answer, None)?;
