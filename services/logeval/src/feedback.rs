@@ -52,6 +52,8 @@ pub fn feedback_comparison_of(
     // crossing walls, too uncertain to feed back).
     let mut gates = (0.0, 0.0, 0.0, 0.0, 0.0);
     let mut cpu = (0.0, 0usize);
+    let mut measurements = 0.0;
+    let mut no_measurement = [0.0; mfnav_estimation::NoMeasurement::ALL.len()];
     let runs = courses.len() * seeds;
     for (k, feedback) in [false, true].into_iter().enumerate() {
         let params = EstimatorParams {
@@ -88,6 +90,10 @@ pub fn feedback_comparison_of(
                         as f64
                         / runs as f64;
                     gates.4 += c.feedback_too_uncertain as f64 / runs as f64;
+                    measurements += c.measurements as f64 / runs as f64;
+                    for (sum, n) in no_measurement.iter_mut().zip(c.no_measurement) {
+                        *sum += n as f64 / runs as f64;
+                    }
                     cpu.0 += run.replay.cpu_s;
                     cpu.1 += run.replay.scans;
                 }
@@ -128,6 +134,13 @@ pub fn feedback_comparison_of(
         implausible_rejected: gates.0,
         wrong_wall_rejected: gates.3,
         too_uncertain: gates.4,
+        measurements,
+        no_measurement: mfnav_estimation::NoMeasurement::ALL
+            .iter()
+            .zip(no_measurement)
+            .filter(|(_, n)| *n > 0.0)
+            .map(|(reason, n)| (format!("{reason:?}"), n))
+            .collect(),
         heading_applied: gates.1,
         heading_rejected: gates.2,
         on_cpu_ms_per_scan: 1e3 * cpu.0 / cpu.1.max(1) as f64,

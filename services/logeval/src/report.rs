@@ -119,6 +119,13 @@ pub struct FeedbackComparison {
     /// Measurements per ON run (mean) not fed back because the pose was
     /// too uncertain (`max_pose_sigma`).
     pub too_uncertain: f64,
+    /// Measurements of the active waypoint per ON run (mean), fed back or
+    /// not.
+    pub measurements: f64,
+    /// Scan cycles per ON run (mean) that measured no waypoint, by reason
+    /// (`TooFar`, `NoWallNear`, `Implausible`, ...; the estimator's
+    /// `NoMeasurement`); a reason never seen is left out.
+    pub no_measurement: std::collections::BTreeMap<String, f64>,
     /// Heading measurements applied per ON run (`paper+heading` only).
     pub heading_applied: f64,
     /// Heading measurements the heading gates rejected per ON run.
@@ -368,4 +375,24 @@ fn print_feedback(f: &FeedbackComparison) {
         f.heading_applied,
         f.heading_rejected
     );
+    println!("{}", measurement_line(f));
+}
+
+/// How often the ON runs measured the waypoint, and why they did not.
+pub fn measurement_line(f: &FeedbackComparison) -> String {
+    let reasons: Vec<String> = f
+        .no_measurement
+        .iter()
+        .map(|(reason, n)| format!("{reason} {n:.1}"))
+        .collect();
+    format!(
+        "per ON run {:.1} waypoint measurements, {:.1} fed back; cycles without one: {}",
+        f.measurements,
+        f.feedback_applied,
+        if reasons.is_empty() {
+            "none".to_string()
+        } else {
+            reasons.join(", ")
+        }
+    )
 }

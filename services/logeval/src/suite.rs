@@ -7,6 +7,7 @@
 use crate::args::{EvalLogArgs, Seeds};
 use crate::buildings::{DriveParams, DriveScore, load_building, score_drive, simulate};
 use crate::evaluate::evaluate;
+use crate::report::FeedbackComparison;
 use anyhow::Context;
 use mfnav_estimation::EstimatorParams;
 use serde::Serialize;
@@ -94,10 +95,11 @@ pub struct BuildingRow {
     pub lost_updates: u64,
     /// Lowest smoothed beam-match share of any seed.
     pub lowest_beam_match: f64,
-    /// The waypoint feedback in dead reckoning (`--feedback-seeds`): average
-    /// self-position error over the waypoint positions of a course, metres,
-    /// (OFF, ON).
-    pub feedback: Option<(f64, f64)>,
+    /// The waypoint feedback in dead reckoning (`--feedback-seeds`), as
+    /// `eval-log` reports it: the average self-position error over the
+    /// waypoint positions of a course OFF and ON (`off_pose_avg`,
+    /// `on_pose_avg`), per waypoint, and the gates' counts.
+    pub feedback: Option<FeedbackComparison>,
 }
 
 /// The whole suite.
@@ -156,8 +158,12 @@ pub fn run_suite(args: &SuiteArgs) -> anyhow::Result<SuiteReport> {
                     row.mean,
                     row.worst,
                     row.max,
-                    row.feedback.map_or(String::new(), |(off, on)| format!(
-                        "  feedback OFF {off:.2} m  ON {on:.2} m"
+                    row.feedback.as_ref().map_or(String::new(), |f| format!(
+                        "  feedback OFF {:.2} m  ON {:.2} m\n{:<20} {}",
+                        f.off_pose_avg.0,
+                        f.on_pose_avg.0,
+                        "",
+                        crate::report::measurement_line(f)
                     ))
                 );
                 report.buildings.push(row);
@@ -281,7 +287,7 @@ fn building_feedback(
     drive: &DriveParams,
     params: &EstimatorParams,
     seeds: usize,
-) -> anyhow::Result<Option<(f64, f64)>> {
+) -> anyhow::Result<Option<FeedbackComparison>> {
     const PER_COURSE: usize = 5;
     let gen_params = crate::waypoints::WaypointGenParams::default();
     let d = simulate(b, seed, drive);
@@ -308,7 +314,7 @@ fn building_feedback(
     let cmp =
         crate::feedback::feedback_comparison_of(&d.log, &truth, placed, params, PER_COURSE, seeds)
             .with_context(|| format!("the feedback comparison in {}", b.name))?;
-    Ok(Some((cmp.off_pose_avg.0, cmp.on_pose_avg.0)))
+    Ok(Some(cmp))
 }
 
 /// The suite as markdown tables.
@@ -354,8 +360,8 @@ pub fn markdown(r: &SuiteReport) -> String {
                 row.lowest_beam_match
             ));
             if fb {
-                s.push_str(&row.feedback.map_or(" - | - |".to_owned(), |(off, on)| {
-                    format!(" {off:.2} m | {on:.2} m |")
+                s.push_str(&row.feedback.as_ref().map_or(" - | - |".to_owned(), |f| {
+                    format!(" {:.2} m | {:.2} m |", f.off_pose_avg.0, f.on_pose_avg.0)
                 }));
             }
             s.push('\n');

@@ -190,6 +190,20 @@ fn a_short_mit_window_in_lidar_map_mode_beats_odometry() {
             other => panic!("{other:?}"),
         }
     }
+    // Every scan cycle of an ON run either measured the active waypoint or
+    // says why not; here the robot passes each waypoint, so some measure.
+    assert!(f.measurements > 0.0, "{f:?}");
+    assert!(
+        f.no_measurement.values().all(|n| *n > 0.0),
+        "a reason never seen is left out: {:?}",
+        f.no_measurement
+    );
+    assert!(
+        f.feedback_applied <= f.measurements,
+        "{} fed back of {} measured",
+        f.feedback_applied,
+        f.measurements
+    );
     let loaded = mfnav_world::load_waypoints(dir.join("waypoints.yaml"), None).unwrap();
     assert_eq!(loaded.waypoints.len(), 4);
     let json = serde_json::to_value(r).unwrap();

@@ -48,7 +48,8 @@ fn a_simulated_drive_through_a_building_holds_with_the_defaults() {
         // (Seattle, Orebro: 2.63 -> 0.35 m and 9.49 -> 7.21 m on drive seed
         // 1 with 3 feedback seeds; 2.31 -> 0.32 m, 8.65 -> 2.61 m here)
         // it must win clearly.
-        let (off, on) = row.feedback.expect("feedback figures");
+        let f = row.feedback.as_ref().expect("feedback figures");
+        let (off, on) = (f.off_pose_avg.0, f.on_pose_avg.0);
         eprintln!("{b}: feedback OFF {off:.2} m, ON {on:.2} m");
         if b == "seattle" || b == "orebro" {
             assert!(
