@@ -457,7 +457,10 @@ fn a_remote_host_gets_pose_and_scan_through_bridges_and_losing_it_leaves_the_sta
     report.push(format!(
         "machine stalls seen by the test process (> 10 ms): {} (longest {:.0} ms)",
         stalls.len(),
-        stalls.iter().map(|(a, b)| (b - a) as f64 * 1e-6).fold(0.0, f64::max)
+        stalls
+            .iter()
+            .map(|(a, b)| (b - a) as f64 * 1e-6)
+            .fold(0.0, f64::max)
     ));
     let mode = if net.is_some() {
         "two network namespaces (veth)"
