@@ -341,11 +341,14 @@ fn stamps_follow_the_sensor_clock(ns: &str, serve: &[&str], connect: &str) {
         near * 1e-6
     };
     let first = seen.scans[0].0;
-    let judged: Vec<f64> = seen
+    let judged_scans: Vec<&(Duration, u64, f64)> = seen
         .scans
         .iter()
         .filter(|&&(at, _, _)| at - first > Duration::from_secs(15))
-        .map(|&(_, stamp, _)| error_ms(stamp))
+        .collect();
+    let judged: Vec<f64> = judged_scans
+        .iter()
+        .map(|&&(_, stamp, _)| error_ms(stamp))
         .collect();
     assert!(judged.len() > 400, "{} scans judged", judged.len());
     let worst = judged.iter().map(|e| e.abs()).fold(0.0, f64::max);
@@ -354,10 +357,31 @@ fn stamps_follow_the_sensor_clock(ns: &str, serve: &[&str], connect: &str) {
         "{connect}: stamp error over {} scans: mean {mean:.3} ms, worst {worst:.3} ms",
         judged.len()
     );
-    assert!(
-        worst < 1.0,
-        "worst stamp error {worst:.3} ms (mean {mean:.3}):\n{text}"
-    );
+    if worst >= 1.0 {
+        // What tells a stamp off by a period from a scan the emulator kept
+        // no time for: the truths on either side of each worst stamp.
+        let mut by_error: Vec<(usize, f64)> = judged.iter().copied().enumerate().collect();
+        by_error.sort_by(|a, b| b.1.abs().total_cmp(&a.1.abs()));
+        let mut worst_scans = String::new();
+        for &(k, e) in by_error.iter().take(5) {
+            let (at, stamp, _) = *judged_scans[k];
+            let i = truths.partition_point(|&t| t < stamp);
+            let rel = |j: Option<usize>| {
+                j.and_then(|j| truths.get(j)).map_or("-".to_string(), |&t| {
+                    format!("{:+.3}", (t as f64 - stamp as f64) * 1e-6)
+                })
+            };
+            worst_scans.push_str(&format!(
+                "\n  judged scan {k}, {:.3} s after the first scan: error {e:+.3} ms; truths at {} / {} ms from its stamp",
+                (at - first).as_secs_f64(),
+                rel(i.checked_sub(1)),
+                rel(Some(i))
+            ));
+        }
+        panic!(
+            "worst stamp error {worst:.3} ms (mean {mean:.3}); the worst scans:{worst_scans}\n{text}"
+        );
+    }
     // The drift the driver logs at stop (its timer against the host's,
     // fitted over the whole run; the first estimate, over a 10 s baseline,
     // was seen 14 ppm off under load, 0.14 ms over those 10 s), against the
