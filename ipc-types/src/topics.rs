@@ -39,6 +39,12 @@ pub enum Topic {
 pub struct Qos {
     /// Samples a subscriber can hold before the oldest is overwritten.
     pub subscriber_buffer: usize,
+    /// The service's largest subscriber buffer: what a recorder, which must
+    /// keep every sample, asks for (a lockstep stack runs tens of times
+    /// faster than realtime, so 16 scans are about 16 ms of its run, and a
+    /// recorder kept off a loaded CPU that long lost one). Ordinary
+    /// subscribers take `subscriber_buffer`.
+    pub max_subscriber_buffer: usize,
     /// Samples delivered to a subscriber that connects late.
     pub history: usize,
     /// Publishers allowed at once.
@@ -88,6 +94,7 @@ impl Topic {
             // keep a deeper buffer so a busy estimator loses none of it.
             Topic::Odom => Qos {
                 subscriber_buffer: 64,
+                max_subscriber_buffer: 128,
                 history: 0,
                 max_publishers: 2,
                 max_subscribers: 8,
@@ -96,6 +103,7 @@ impl Topic {
             // want the newest.
             Topic::Particles => Qos {
                 subscriber_buffer: 2,
+                max_subscriber_buffer: 2,
                 history: 1,
                 max_publishers: 2,
                 max_subscribers: 8,
@@ -103,6 +111,7 @@ impl Topic {
             // The status changes rarely; late joiners get the last one.
             Topic::NavStatus => Qos {
                 subscriber_buffer: 8,
+                max_subscriber_buffer: 8,
                 history: 1,
                 max_publishers: 2,
                 max_subscribers: 8,
@@ -115,12 +124,14 @@ impl Topic {
             // late joiners get the last one.
             Topic::Pose | Topic::Waypoints => Qos {
                 subscriber_buffer: 16,
+                max_subscriber_buffer: 64,
                 history: 1,
                 max_publishers: 2,
                 max_subscribers: 8,
             },
             Topic::Scan | Topic::Gnss | Topic::CmdVel | Topic::GroundTruth => Qos {
                 subscriber_buffer: 16,
+                max_subscriber_buffer: 64,
                 history: 0,
                 max_publishers: 2,
                 max_subscribers: 8,

@@ -50,13 +50,20 @@ fn message_topic(type_name: &str) -> Option<Topic> {
 /// The stack's topic whose settings the service has (the settings a
 /// subscriber must ask for to open it).
 fn qos_topic(info: &ServiceInfo) -> Option<Topic> {
-    let have = Qos {
-        subscriber_buffer: info.subscriber_buffer,
-        history: info.history,
-        max_publishers: info.max_publishers,
-        max_subscribers: info.max_subscribers,
-    };
-    Topic::ALL.into_iter().find(|t| t.qos() == have)
+    Topic::ALL.into_iter().find(|t| {
+        let q: Qos = t.qos();
+        (
+            q.max_subscriber_buffer,
+            q.history,
+            q.max_publishers,
+            q.max_subscribers,
+        ) == (
+            info.subscriber_buffer,
+            info.history,
+            info.max_publishers,
+            info.max_subscribers,
+        )
+    })
 }
 
 /// Samples received so far by a subscriber of any message type.

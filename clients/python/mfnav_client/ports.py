@@ -52,7 +52,7 @@ def _builders(node, namespace: str, msg_type, topic=None):
         node.service_builder(name)
         .publish_subscribe(msg_type)
         .enable_safe_overflow(True)
-        .subscriber_max_buffer_size(qos.subscriber_buffer)
+        .subscriber_max_buffer_size(qos.max_subscriber_buffer)
         .history_size(qos.history)
         .max_publishers(qos.max_publishers)
         .max_subscribers(qos.max_subscribers)

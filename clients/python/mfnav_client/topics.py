@@ -17,23 +17,27 @@ MAX_NODES_PER_SERVICE = 32
 @dataclass(frozen=True)
 class Qos:
     subscriber_buffer: int
+    #: The service's largest subscriber buffer (what a recorder asks for).
+    max_subscriber_buffer: int
     history: int
     max_publishers: int
     max_subscribers: int
 
 
-_DEFAULT = Qos(subscriber_buffer=16, history=0, max_publishers=2, max_subscribers=8)
+_DEFAULT = Qos(
+    subscriber_buffer=16, max_subscriber_buffer=64, history=0, max_publishers=2, max_subscribers=8
+)
 
 QOS = {
     "scan": _DEFAULT,
-    "odom": Qos(64, 0, 2, 8),
+    "odom": Qos(64, 128, 0, 2, 8),
     "gnss": _DEFAULT,
     "ground_truth": _DEFAULT,
-    "pose": Qos(16, 1, 2, 8),
-    "waypoints": Qos(16, 1, 2, 8),
-    "particles": Qos(2, 1, 2, 8),
+    "pose": Qos(16, 64, 1, 2, 8),
+    "waypoints": Qos(16, 64, 1, 2, 8),
+    "particles": Qos(2, 2, 1, 2, 8),
     "cmd_vel": _DEFAULT,
-    "nav_status": Qos(8, 1, 2, 8),
+    "nav_status": Qos(8, 8, 1, 2, 8),
 }
 
 #: All topics, in pipeline order (``Topic::ALL``).

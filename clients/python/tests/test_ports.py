@@ -51,7 +51,7 @@ def test_services_made_by_rust_have_the_python_qos(procs):
                 time.sleep(0.05)
         s = pubsub.static_config
         assert s.has_safe_overflow, topic
-        assert s.subscriber_max_buffer_size == qos.subscriber_buffer, topic
+        assert s.subscriber_max_buffer_size == qos.max_subscriber_buffer, topic
         assert s.history_size == qos.history, topic
         assert s.max_publishers == qos.max_publishers, topic
         assert s.max_subscribers == qos.max_subscribers, topic

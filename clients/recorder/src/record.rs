@@ -641,7 +641,8 @@ fn tap<M: Message + Send>(
     meta.insert("size".to_string(), size_of::<M>().to_string());
     let raw_channel = writer.add_channel(raw_schema, &raw_topic(M::TOPIC), RAW_ENCODING, &meta)?;
     Ok(Box::new(Tap::<M> {
-        sub: stack.subscriber::<M>()?,
+        // The deepest buffer the service allows: a recording keeps every sample.
+        sub: stack.deep_subscriber::<M>()?,
         raw_channel,
         compose,
     }))

@@ -160,10 +160,27 @@ impl Stack {
         service: &str,
         qos_of: Topic,
     ) -> Result<Subscriber<M>, PlumbingError> {
+        self.subscriber_with_buffer(service, qos_of, qos_of.qos().subscriber_buffer)
+    }
+
+    /// A subscriber of `M`'s topic with the deepest buffer its service
+    /// allows (`Qos::max_subscriber_buffer`): for a recorder, which must
+    /// keep every sample while the stack runs faster than it is scheduled.
+    pub fn deep_subscriber<M: Message>(&self) -> Result<Subscriber<M>, PlumbingError> {
+        let service = service_name(&self.namespace, M::TOPIC);
+        self.subscriber_with_buffer(&service, M::TOPIC, M::TOPIC.qos().max_subscriber_buffer)
+    }
+
+    fn subscriber_with_buffer<M: Message>(
+        &self,
+        service: &str,
+        qos_of: Topic,
+        buffer: usize,
+    ) -> Result<Subscriber<M>, PlumbingError> {
         let (pubsub, event) = self.open_pair::<M>(service, qos_of)?;
         let port = pubsub
             .subscriber_builder()
-            .buffer_size(qos_of.qos().subscriber_buffer)
+            .buffer_size(buffer)
             .create()
             .map_err(|e| open_error(service, "subscriber", e))?;
         let listener = event
@@ -194,7 +211,7 @@ impl Stack {
             .service_builder(&name)
             .publish_subscribe::<M>()
             .enable_safe_overflow(true)
-            .subscriber_max_buffer_size(qos.subscriber_buffer)
+            .subscriber_max_buffer_size(qos.max_subscriber_buffer)
             .history_size(qos.history)
             .max_publishers(qos.max_publishers)
             .max_subscribers(qos.max_subscribers)
@@ -280,7 +297,8 @@ pub struct ServiceInfo {
     pub type_name: String,
     /// Bytes per sample.
     pub payload_size: usize,
-    /// Samples a subscriber holds before the oldest is overwritten.
+    /// The largest buffer a subscriber may take (samples before the oldest
+    /// is overwritten): the topic's `Qos::max_subscriber_buffer`.
     pub subscriber_buffer: usize,
     /// Samples a late subscriber receives.
     pub history: usize,
