@@ -305,6 +305,7 @@ fn report(
             rate_limited = c.rate_limited,
             failed = c.failed,
             malformed = c.malformed,
+            missed = c.missed,
             "out"
         );
     }

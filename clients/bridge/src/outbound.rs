@@ -30,6 +30,9 @@ pub struct OutCounts {
     pub failed: u64,
     /// Malformed samples of the local stack, dropped (they fail `validate`).
     pub malformed: u64,
+    /// Samples of the local stack overwritten in the bridge's buffer before
+    /// it took them (gaps in the publishers' sequence numbers).
+    pub missed: u64,
 }
 
 /// A topic sent out, whatever its message type.
@@ -120,6 +123,7 @@ impl<M: Message> Outgoing for Forwarder<M> {
             }
         })?;
         counts.malformed = self.sub.dropped();
+        counts.missed = self.sub.missed();
         self.limit.set(limit);
         self.counts.set(counts);
         Ok(())

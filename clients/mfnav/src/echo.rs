@@ -236,6 +236,12 @@ fn echo<M: Render>(stack: &Stack, args: &EchoArgs) -> anyhow::Result<()> {
     if sub.dropped() > 0 {
         eprintln!("mfnav echo: dropped {} malformed samples", sub.dropped());
     }
+    if sub.missed() > 0 {
+        eprintln!(
+            "mfnav echo: missed {} samples (overwritten in its buffer while it was behind)",
+            sub.missed()
+        );
+    }
     failure.map_or(Ok(()), Err)
 }
 
@@ -341,7 +347,7 @@ fn hz<M: Message>(stack: &Stack, args: &HzArgs) -> anyhow::Result<()> {
                 "hz_wall": n as f64 / wall, "hz_stamps": stamped,
                 "interval_ms": intervals.map(|i| json!({
                     "min": i.min, "mean": i.mean, "max": i.max, "std": i.std})),
-                "malformed_dropped": sub.dropped(),
+                "malformed_dropped": sub.dropped(), "missed": sub.missed(),
             });
             println!("{v}");
         } else {
@@ -352,11 +358,12 @@ fn hz<M: Message>(stack: &Stack, args: &HzArgs) -> anyhow::Result<()> {
                 )
             });
             println!(
-                "{}: {:.1} Hz wall, {} by stamps, {n} samples in {wall:.2} s{spread}, {} malformed dropped",
+                "{}: {:.1} Hz wall, {} by stamps, {n} samples in {wall:.2} s{spread}, {} malformed dropped, {} missed",
                 sub.service(),
                 n as f64 / wall,
                 stamped.map_or("-".to_string(), |r| format!("{r:.1} Hz")),
-                sub.dropped()
+                sub.dropped(),
+                sub.missed()
             );
         }
         stamps.clear();

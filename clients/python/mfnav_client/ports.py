@@ -105,6 +105,28 @@ class Publisher:
         return self._pubsub.dynamic_config.number_of_subscribers
 
 
+class SequenceGaps:
+    """The last ``header.seq`` seen from each recent publisher and the
+    samples skipped between consecutive ones (the Rust plumbing's
+    ``gaps::SequenceGaps``): a number at or below the previous one is a new
+    start, the first one heard from a publisher is not a loss."""
+
+    KEPT = 16
+
+    def __init__(self):
+        self._last = {}  # publisher id -> last seq, most recently heard last
+        self.missed = 0
+
+    def observe(self, publisher, seq: int) -> int:
+        prev = self._last.pop(publisher, None)
+        skipped = 0 if prev is None else max(seq - prev - 1, 0)
+        if prev is None and len(self._last) == self.KEPT:
+            self._last.pop(next(iter(self._last)))
+        self._last[publisher] = seq
+        self.missed += skipped
+        return skipped
+
+
 class Subscriber:
     """A typed subscriber on ``<namespace>/<topic>`` with its listener;
     ``topic`` defaults to the stack's topic of ``msg_type``."""
@@ -119,6 +141,7 @@ class Subscriber:
             .create()
         )
         self.listener = self._event.listener_builder().create()
+        self._gaps = SequenceGaps()
 
     def drain(self):
         """Every pending sample, oldest first, as copies (the shared-memory
@@ -132,8 +155,17 @@ class Subscriber:
             ctypes.memmove(
                 ctypes.addressof(msg), sample.payload_ptr, ctypes.sizeof(msg)
             )
+            self._gaps.observe(sample.header.publisher_id.value, msg.header.seq)
             sample.delete()
             out.append(msg)
+
+    @property
+    def missed(self) -> int:
+        """Samples overwritten in this subscriber's full buffer before it
+        took them (the publishers never wait), from the jumps in each
+        publisher's ``header.seq`` after its first sample received here: the
+        Rust ``Subscriber::missed``."""
+        return self._gaps.missed
 
     def publisher_count(self) -> int:
         return self._pubsub.dynamic_config.number_of_publishers

@@ -32,6 +32,32 @@ def test_publish_and_drain_in_process():
     assert sub.drain() == []
 
 
+def test_samples_overwritten_in_a_full_buffer_are_counted_as_missed():
+    node = open_node("pytest-missed")
+    ns = unique_namespace("missed")
+    sub = Subscriber(node, ns, LaserScan)
+    pub = Publisher(node, ns, LaserScan)
+    buffer = QOS["scan"].subscriber_buffer
+
+    def numbered(k):
+        def fill(m):
+            m.header.seq = k
+
+        return fill
+
+    pub.publish_with(numbered(0))
+    assert len(sub.drain()) == 1
+    for k in range(1, buffer + 26):
+        pub.publish_with(numbered(k))
+    got = sub.drain()
+    # iceoryx2 keeps the newest samples; the 25 oldest were overwritten.
+    assert [m.header.seq for m in got] == list(range(26, buffer + 26))
+    assert sub.missed == 25
+    pub.publish_with(numbered(buffer + 26))
+    sub.drain()
+    assert sub.missed == 25
+
+
 def test_services_made_by_rust_have_the_python_qos(procs):
     ns = unique_namespace("qos")
     echoes = {t: procs(f"echo-{t}", [rust_bin("mfnav"), "echo", t, "--namespace", ns])

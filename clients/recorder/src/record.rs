@@ -34,7 +34,8 @@ pub struct RecordArgs {
     #[arg(long)]
     pub max_messages: Option<u64>,
     /// Also write what was recorded as JSON here (`-`: standard output):
-    /// the file, samples per topic, their total, malformed samples dropped.
+    /// the file, samples per topic, their total, malformed samples dropped,
+    /// samples missed per topic (overwritten before the recorder took them).
     #[arg(long, value_name = "PATH")]
     pub json: Option<PathBuf>,
     /// The stack's map (ROS map_server YAML): written as a `foxglove.Grid`
@@ -124,6 +125,10 @@ pub struct RecordSummary {
     pub per_topic: BTreeMap<String, u64>,
     /// Malformed samples dropped (failed `validate()`).
     pub dropped: u64,
+    /// Per topic with losses: samples the stack published that never reached
+    /// the file, overwritten in the recorder's buffer while it was behind
+    /// (gaps in the publishers' sequence numbers).
+    pub missed: BTreeMap<String, u64>,
 }
 
 /// One sample taken from shared memory, to be encoded and written by the
@@ -164,6 +169,8 @@ trait AnyTap {
     fn listener(&self) -> &Listener<ipc::Service>;
     fn drain(&self, out: &mut Vec<Pending>) -> anyhow::Result<()>;
     fn dropped(&self) -> u64;
+    fn missed(&self) -> u64;
+    fn topic(&self) -> Topic;
 }
 
 struct Tap<M: Message> {
@@ -197,6 +204,12 @@ impl<M: Message + Send> AnyTap for Tap<M> {
     }
     fn dropped(&self) -> u64 {
         self.sub.dropped()
+    }
+    fn missed(&self) -> u64 {
+        self.sub.missed()
+    }
+    fn topic(&self) -> Topic {
+        M::TOPIC
     }
 }
 
@@ -259,15 +272,20 @@ pub fn record(args: RecordArgs) -> anyhow::Result<()> {
         return Ok(());
     }
     let total: u64 = summary.per_topic.values().sum();
+    let missed = if summary.missed.is_empty() {
+        String::new()
+    } else {
+        format!("; MISSED {}", per_topic_text(&summary.missed))
+    };
     eprintln!(
-        "mfnav record: {total} samples to {output} ({}); {} malformed dropped",
+        "mfnav record: {total} samples to {output} ({}); {} malformed dropped{missed}",
         per_topic_text(&summary.per_topic),
         summary.dropped
     );
     if let Some(out) = json {
         let v = serde_json::json!({
             "output": output, "samples": summary.per_topic, "total": total,
-            "malformed_dropped": summary.dropped,
+            "malformed_dropped": summary.dropped, "missed": summary.missed,
         });
         out.write(format!("{v}\n"))?;
     }
@@ -412,6 +430,17 @@ pub fn record_with_summary(args: RecordArgs) -> anyhow::Result<RecordSummary> {
         .join()
         .map_err(|_| anyhow::anyhow!("the MCAP writer thread panicked"))??;
     summary.dropped = taps.iter().map(|t| t.dropped()).sum();
+    summary.missed = taps
+        .iter()
+        .filter(|t| t.missed() > 0)
+        .map(|t| (t.topic().as_str().to_string(), t.missed()))
+        .collect();
+    if !summary.missed.is_empty() {
+        tracing::warn!(
+            missed = %per_topic_text(&summary.missed),
+            "the recording lacks samples the stack published (the recorder fell behind)"
+        );
+    }
     Ok(summary)
 }
 

@@ -247,15 +247,22 @@ pub fn view(args: ViewArgs) -> anyhow::Result<()> {
         return Err(e.context("mfnav view failed"));
     }
     let exit = exit?;
-    let dropped = scan.dropped()
-        + odom.dropped()
-        + pose.dropped()
-        + truth.dropped()
-        + particles.dropped()
-        + waypoints.dropped()
-        + gnss.dropped()
-        + cmd.dropped()
-        + status.dropped();
-    eprintln!("mfnav view: stopped ({exit:?}); {dropped} malformed samples dropped");
+    // (malformed dropped, overwritten before read) of each subscriber.
+    let counts = [
+        (scan.dropped(), scan.missed()),
+        (odom.dropped(), odom.missed()),
+        (pose.dropped(), pose.missed()),
+        (truth.dropped(), truth.missed()),
+        (particles.dropped(), particles.missed()),
+        (waypoints.dropped(), waypoints.missed()),
+        (gnss.dropped(), gnss.missed()),
+        (cmd.dropped(), cmd.missed()),
+        (status.dropped(), status.missed()),
+    ];
+    let dropped: u64 = counts.iter().map(|c| c.0).sum();
+    let missed: u64 = counts.iter().map(|c| c.1).sum();
+    eprintln!(
+        "mfnav view: stopped ({exit:?}); {dropped} malformed samples dropped, {missed} missed"
+    );
     Ok(())
 }

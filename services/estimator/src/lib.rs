@@ -159,6 +159,8 @@ fn run(args: Args) -> anyhow::Result<()> {
         skips = cycle.skips(),
         scans_malformed = ports.scans.dropped(),
         odom_malformed = ports.odoms.dropped(),
+        scans_missed = ports.scans.missed(),
+        odom_missed = ports.odoms.missed(),
         feedback = c.feedback_applied,
         "estimator stopping"
     );

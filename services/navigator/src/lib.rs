@@ -199,7 +199,12 @@ fn run(args: Args) -> anyhow::Result<()> {
             Ok(Control::Continue)
         })
         .context("navigator cycle failed")?;
-    tracing::info!(?exit, dropped_poses = poses.dropped(), "navigator stopping");
+    tracing::info!(
+        ?exit,
+        dropped_poses = poses.dropped(),
+        missed_poses = poses.missed(),
+        "navigator stopping"
+    );
     Ok(())
 }
 

@@ -26,6 +26,7 @@
 
 pub mod bridge;
 mod error;
+pub mod gaps;
 pub mod lockstep;
 mod ports;
 pub mod process;

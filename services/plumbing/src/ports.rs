@@ -1,6 +1,8 @@
 //! The node of a process and its typed ports.
 
+use crate::gaps::SequenceGaps;
 use crate::{PlumbingError, Throttle};
+use iceoryx2::identifiers::UniquePublisherId;
 use iceoryx2::node::{Node, NodeView};
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
@@ -195,6 +197,7 @@ impl Stack {
             taken: RefCell::new(None),
             dropped: Cell::new(0),
             received: Cell::new(0),
+            gaps: RefCell::new(SequenceGaps::new()),
             warnings: Throttle::per_second(),
         })
     }
@@ -523,6 +526,8 @@ pub struct Subscriber<M: Message> {
     taken: RefCell<Option<RawSample<M>>>,
     dropped: Cell<u64>,
     received: Cell<u64>,
+    /// Sequence numbers per publisher: what the full buffer overwrote.
+    gaps: RefCell<SequenceGaps<UniquePublisherId>>,
     warnings: Throttle,
 }
 
@@ -653,8 +658,13 @@ impl<M: Message> Subscriber<M> {
                 reason: format!("{e:?}"),
             })?,
         };
-        if sample.is_some() {
+        if let Some(s) = &sample {
             self.received.set(self.received.get() + 1);
+            // The header is plain data, readable in a sample that fails
+            // validation too (a malformed sample is not a lost one).
+            self.gaps
+                .borrow_mut()
+                .observe(s.header().publisher_id(), s.payload().header().seq);
         }
         Ok(sample)
     }
@@ -689,6 +699,15 @@ impl<M: Message> Subscriber<M> {
     /// Samples dropped as malformed since the port was created.
     pub fn dropped(&self) -> u64 {
         self.dropped.get()
+    }
+
+    /// Samples this subscriber never received: overwritten in its full
+    /// buffer before it took them (iceoryx2 keeps the newest), counted from
+    /// the jumps in each publisher's sequence numbers after the first sample
+    /// this port received from it (what a publisher sent before that is not
+    /// counted: the port may not have existed yet).
+    pub fn missed(&self) -> u64 {
+        self.gaps.borrow().missed()
     }
 
     /// Samples received (valid or not) since the port was created.

@@ -1,7 +1,7 @@
 //! Two real processes exchange scans and odometry through the shared
 //! plumbing, woken by events, in a namespace of their own.
 
-use ipc_types::{LaserScan, Odometry};
+use ipc_types::{LaserScan, Message, Odometry};
 use mfnav_plumbing::{PlumbingError, Stack, list_services};
 use mfnav_testkit::{Child, unique_namespace};
 use std::process::Command;
@@ -336,4 +336,44 @@ fn a_sample_taken_by_polling_is_handed_out_once_in_order_beside_a_held_one() {
     assert_eq!(drained.delivered, 2);
     assert_eq!(subscriber.received(), 6);
     assert_eq!(subscriber.dropped(), 0);
+}
+
+#[test]
+fn samples_overwritten_in_a_full_buffer_are_counted_as_missed() {
+    let ns = unique_namespace("missed");
+    let stack = Stack::open(&ns, "slow-reader").unwrap();
+    let first = stack.publisher::<Odometry>().unwrap();
+    let subscriber = stack.subscriber::<Odometry>().unwrap();
+    let buffer = Odometry::TOPIC.qos().subscriber_buffer as u64;
+    // The first sample read sets where the count starts (a subscriber that
+    // joins late has not missed what came before it).
+    first.publish_with(|_| {}).unwrap();
+    assert_eq!(subscriber.drain(|_| {}).unwrap().delivered, 1);
+    // More than the buffer holds before the subscriber reads again:
+    // iceoryx2 keeps the newest `buffer` samples and overwrites the rest.
+    let sent = buffer + 25;
+    for k in 0..sent {
+        first.publish_with(|m| m.pose.x = k as f64).unwrap();
+    }
+    let mut xs = Vec::new();
+    subscriber.drain(|m| xs.push(m.pose.x)).unwrap();
+    assert_eq!(xs.len() as u64, buffer);
+    assert_eq!(xs[0], 25.0, "the oldest samples are the ones overwritten");
+    assert_eq!(subscriber.missed(), 25);
+    assert_eq!(subscriber.received(), buffer + 1);
+
+    // A second publisher counts from its own start; read in time, nothing
+    // more is missed, whatever the interleaving.
+    let second = stack.publisher::<Odometry>().unwrap();
+    for _ in 0..3 {
+        first.publish_with(|_| {}).unwrap();
+        second.publish_with(|_| {}).unwrap();
+        subscriber.drain(|_| {}).unwrap();
+    }
+    assert_eq!(subscriber.missed(), 25);
+    // A malformed sample is dropped, not missed.
+    first.publish_with(|m| m.pose.x = f64::NAN).unwrap();
+    first.publish_with(|_| {}).unwrap();
+    subscriber.drain(|_| {}).unwrap();
+    assert_eq!((subscriber.missed(), subscriber.dropped()), (25, 1));
 }
