@@ -25,20 +25,30 @@ pub fn feedback_comparison(
     seeds: usize,
 ) -> anyhow::Result<FeedbackComparison> {
     let placed = generate_waypoints(map, corrected, gen_params);
-    feedback_comparison_of(raw, corrected, placed, base, per_course, seeds)
+    feedback_comparison_of(
+        raw,
+        corrected,
+        placed,
+        base,
+        per_course,
+        gen_params.spacing,
+        seeds,
+    )
 }
 
 /// [`feedback_comparison`] on waypoints already placed (by
-/// [`generate_waypoints`]).
+/// [`generate_waypoints`]); each course starts `lead` metres of path before
+/// its first waypoint (see [`courses`]).
 pub fn feedback_comparison_of(
     raw: &RawLog,
     corrected: &[CorrectedPose],
     placed: Vec<PlacedWaypoint>,
     base: &EstimatorParams,
     per_course: usize,
+    lead: f64,
     seeds: usize,
 ) -> anyhow::Result<FeedbackComparison> {
-    let courses = courses(&placed, per_course);
+    let courses = courses(&placed, corrected, per_course, lead);
     if courses.is_empty() {
         bail!(
             "{} waypoints found along the corrected path: not one course of {per_course}",

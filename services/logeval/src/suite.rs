@@ -311,9 +311,16 @@ fn building_feedback(
         );
         return Ok(None);
     }
-    let cmp =
-        crate::feedback::feedback_comparison_of(&d.log, &truth, placed, params, PER_COURSE, seeds)
-            .with_context(|| format!("the feedback comparison in {}", b.name))?;
+    let cmp = crate::feedback::feedback_comparison_of(
+        &d.log,
+        &truth,
+        placed,
+        params,
+        PER_COURSE,
+        gen_params.spacing,
+        seeds,
+    )
+    .with_context(|| format!("the feedback comparison in {}", b.name))?;
     Ok(Some(cmp))
 }
 

@@ -318,19 +318,44 @@ pub fn run_with_waypoints(
 
 /// Splits the waypoints into courses of `per_course` consecutive waypoints
 /// (the last, shorter one is dropped): `(start, waypoints)`, where `start`
-/// indexes the corrected pose a course starts from (the previous course's
-/// last waypoint, or the first corrected pose).
-pub fn courses(placed: &[PlacedWaypoint], per_course: usize) -> Vec<(usize, Vec<PlacedWaypoint>)> {
+/// indexes the corrected pose a course starts from: `lead` metres of path
+/// before its first waypoint, or the previous course's last waypoint (the
+/// first corrected pose for the first course) when that is nearer.
+///
+/// A course starts from a known pose a waypoint spacing before its first
+/// waypoint, as the paper's course does. Started at the log's first pose
+/// instead, a course whose first wall-near waypoint comes minutes into the
+/// log would dead-reckon through all of it before the first waypoint (33 m
+/// of drift after 182 s in one building of the suite): a figure of the
+/// odometry, not of the feedback. The stretches without a waypoint inside a
+/// course stay as they are.
+pub fn courses(
+    placed: &[PlacedWaypoint],
+    corrected: &[CorrectedPose],
+    per_course: usize,
+    lead: f64,
+) -> Vec<(usize, Vec<PlacedWaypoint>)> {
     let per_course = per_course.max(1);
     placed
         .chunks_exact(per_course)
         .enumerate()
         .map(|(k, chunk)| {
-            let start = if k == 0 {
+            let earliest = if k == 0 {
                 0
             } else {
                 placed[k * per_course - 1].corrected_index
             };
+            let mut start = chunk[0]
+                .corrected_index
+                .min(corrected.len().saturating_sub(1));
+            let mut path = 0.0;
+            while start > earliest && path < lead {
+                path += corrected[start]
+                    .pose
+                    .position()
+                    .distance(corrected[start - 1].pose.position());
+                start -= 1;
+            }
             (start, chunk.to_vec())
         })
         .collect()
@@ -418,9 +443,15 @@ mod tests {
             .collect();
         assert!(generate_waypoints(&g, &turned, &across).is_empty());
         assert_eq!(generate_waypoints(&g, &path, &across).len(), 4);
-        let c = courses(&placed, 2);
+        let c = courses(&placed, &path, 2, 100.0);
         assert_eq!(c.len(), 2);
         assert_eq!((c[0].0, c[1].0), (0, placed[1].corrected_index));
-        assert_eq!(courses(&placed, 3).len(), 1);
+        assert_eq!(courses(&placed, &path, 3, 100.0).len(), 1);
+        // 1.05 m of path before each course's first waypoint (0.1 m a pose:
+        // the walk back stops at the first pose at least that far).
+        let c = courses(&placed, &path, 2, 1.05);
+        assert_eq!((c[0].0, c[1].0), (20 - 11, 60 - 11));
+        let c = courses(&placed, &path, 2, 0.0);
+        assert_eq!((c[0].0, c[1].0), (20, 60));
     }
 }
