@@ -5,6 +5,7 @@
 
 use crate::constraint::{self, NoMeasurement, WallMeasurement};
 use crate::field::{BeamSet, LikelihoodField};
+use crate::heading_noise::HeadingNoiseLearner;
 use crate::params::{EstimatorParams, Mode};
 use crate::pose_filter::{PoseFilter, PoseParticle};
 use crate::stamps::{StampGuard, StampVerdict};
@@ -397,6 +398,8 @@ pub struct Estimator {
     gnss_stamps: StampGuard,
     counters: Counters,
     health: Health,
+    /// The heading drift learnt from the walls (dead reckoning only).
+    heading_noise: HeadingNoiseLearner,
 }
 
 /// Largest particle set of either filter.
@@ -710,6 +713,7 @@ impl Estimator {
             gnss_stamps: StampGuard::default(),
             counters: Counters::default(),
             health: Health::default(),
+            heading_noise: HeadingNoiseLearner::default(),
         };
         est.reset_waypoint_states();
         Ok(est)
@@ -1516,8 +1520,27 @@ impl Estimator {
         let fit = 12f64.sqrt() * c.line.rms
             / (c.line.length.max(1e-3) * (c.line.inliers.max(1) as f64).sqrt());
         let sd = wp.heading_sigma.hypot(fit);
-        let spread = self.pose.covariance()[2][2].max(0.0) + wp.heading_gate_floor.powi(2);
+        let predicted = self.pose.covariance()[2][2].max(0.0);
+        let spread = predicted + wp.heading_gate_floor.powi(2);
         let r = normalize_angle(believed.yaw - measured);
+        // In dead reckoning, the first heading measurement at a waypoint
+        // says how well the motion model predicted the heading, also when
+        // it is gated out: an overconfident model shows exactly there.
+        // Beyond `heading_gate_max` the line may be another wall, or the
+        // heading that far off: it counts as an error of `heading_gate_max`
+        // (never narrowing the model on a drift too large to measure).
+        // With a map, the LIDAR bounds the spread and the model stays.
+        if self.field.is_none() {
+            let active = self.seq.active();
+            let scale = self.heading_noise.scale();
+            let r_learnt = r.clamp(-wp.heading_gate_max, wp.heading_gate_max);
+            if let Some(k) = self
+                .heading_noise
+                .observe(active, r_learnt, sd, predicted, scale)
+            {
+                self.pose.set_heading_noise_scale(k);
+            }
+        }
         // Beyond `heading_gate_max` the line is another wall (the far side
         // of a corridor, a crossing wall): still good for the position
         // product when its distance fits, never for the heading.

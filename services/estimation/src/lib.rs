@@ -54,6 +54,7 @@ pub mod constraint;
 pub mod cycle;
 mod estimator;
 pub mod field;
+pub mod heading_noise;
 pub mod motion;
 mod params;
 mod pose_filter;

@@ -77,6 +77,9 @@ pub struct ProgressiveOutcome {
 pub struct PoseFilter {
     params: PoseFilterParams,
     motion: MotionParams,
+    /// Factor on the motion model's heading standard deviations
+    /// ([`PoseFilter::set_heading_noise_scale`]).
+    heading_noise_scale: f64,
     particles: Vec<PoseParticle>,
     rng: Xoshiro256PlusPlus,
     w_slow: f64,
@@ -145,6 +148,7 @@ impl PoseFilter {
         Self {
             params,
             motion,
+            heading_noise_scale: 1.0,
             particles: vec![
                 PoseParticle {
                     pose: Pose2::default(),
@@ -374,8 +378,25 @@ impl PoseFilter {
     /// Motion update for the relative odometry motion `delta` (old robot
     /// frame).
     pub fn predict_delta(&mut self, delta: Pose2) {
-        let step = OdomStep::new(delta, &self.motion);
+        let step = if self.heading_noise_scale == 1.0 {
+            OdomStep::new(delta, &self.motion)
+        } else {
+            let k2 = self.heading_noise_scale * self.heading_noise_scale;
+            let motion = MotionParams {
+                alpha1: self.motion.alpha1 * k2,
+                alpha2: self.motion.alpha2 * k2,
+                ..self.motion.clone()
+            };
+            OdomStep::new(delta, &motion)
+        };
         self.predict(&step);
+    }
+
+    /// Scales the heading noise of the motion model (the standard
+    /// deviations from `alpha1` and `alpha2`) by `k` from now on; 1 is the
+    /// configured model.
+    pub fn set_heading_noise_scale(&mut self, k: f64) {
+        self.heading_noise_scale = if k.is_finite() && k > 0.0 { k } else { 1.0 };
     }
 
     /// Adds independent Gaussian noise to every particle (kidnap handling).
