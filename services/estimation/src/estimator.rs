@@ -1491,6 +1491,17 @@ impl Estimator {
         self.counters.resamples += 1;
     }
 
+    /// The factor on the motion model's heading noise learnt from the
+    /// walls' heading measurements in dead reckoning
+    /// ([`crate::heading_noise`]); 1 with a map, or before any was learnt.
+    pub fn heading_noise_scale(&self) -> f64 {
+        if self.field.is_some() {
+            1.0
+        } else {
+            self.heading_noise.scale()
+        }
+    }
+
     /// The robot's heading measured by the first wall of `m` (map frame) and
     /// its standard deviation, when the heading feedback is on, the active
     /// waypoint gives its wall's map direction and the heading passes the

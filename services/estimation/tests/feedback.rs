@@ -283,6 +283,14 @@ fn runs_are_deterministic_for_a_seed() {
 /// degrees off (exact odometry otherwise), with heading feedback, the
 /// waypoints carrying their wall's map direction (rotated by `bias`).
 fn heading_error_after_the_corridor(corridor: &Corridor, bias: f64) -> (f64, u64) {
+    let (yaw_err, applied, _) = drive_the_corridor(corridor, bias, 6.0);
+    (yaw_err, applied)
+}
+
+/// The corridor driven with exact odometry from a believed heading
+/// `err0_deg` off: the heading error at the end, the heading measurements
+/// applied, and the factor the estimator learnt for its heading noise.
+fn drive_the_corridor(corridor: &Corridor, bias: f64, err0_deg: f64) -> (f64, u64, f64) {
     let mut params = EstimatorParams {
         mode: Mode::DeadReckoning,
         ..EstimatorParams::fog_wheelchair()
@@ -294,7 +302,7 @@ fn heading_error_after_the_corridor(corridor: &Corridor, bias: f64) -> (f64, u64
     for w in &mut wps.waypoints {
         w.wall_yaw = Some(normal_yaw);
     }
-    let err0 = 6f64.to_radians();
+    let err0 = err0_deg.to_radians();
     let truth0 = corridor.pose(0.0, 1.0);
     let believed0 = Pose2::new(truth0.x, truth0.y, truth0.yaw + err0);
     let cov = [[0.01, 0.0, 0.0], [0.0, 0.01, 0.0], [0.0, 0.0, 0.01]];
@@ -314,7 +322,35 @@ fn heading_error_after_the_corridor(corridor: &Corridor, bias: f64) -> (f64, u64
         est.on_scan(&scan);
     }
     let yaw_err = mfnav_geom::normalize_angle(est.pose().mean.yaw - corridor.heading);
-    (yaw_err, est.counters().heading_applied)
+    (
+        yaw_err,
+        est.counters().heading_applied,
+        est.heading_noise_scale(),
+    )
+}
+
+#[test]
+fn dead_reckoning_narrows_its_heading_noise_only_as_far_as_the_walls_show() {
+    let corridor = Corridor::new(0.6);
+    // Exact odometry from the right heading: every wall agrees with the
+    // prediction, far inside the configured spread.
+    let (_, applied, exact) = drive_the_corridor(&corridor, 0.0, 0.0);
+    // The first wall finds the heading 6 deg off, as far as the initial
+    // spread (5.7 deg) predicts: the configured model was right.
+    let (_, _, off) = drive_the_corridor(&corridor, 0.0, 6.0);
+    eprintln!(
+        "learnt heading noise: x{exact:.2} exact, x{off:.2} starting 6 deg off ({applied} applied)"
+    );
+    assert!(applied > 0);
+    assert!(
+        exact < 0.8,
+        "exact odometry kept x{exact:.2} of the heading noise"
+    );
+    assert!(exact >= mfnav_estimation::heading_noise::MIN_SCALE);
+    assert!(
+        off > 0.95,
+        "a 6 deg error as predicted narrowed it to x{off:.2}"
+    );
 }
 
 #[test]
