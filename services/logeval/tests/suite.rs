@@ -43,14 +43,15 @@ fn a_simulated_drive_through_a_building_holds_with_the_defaults() {
             row.lost_updates, 0,
             "{b}: a false LOST on a localised drive"
         );
-        // The waypoint feedback in dead reckoning: measured in every
-        // building of this run, and where corridors give straight walls
-        // (Seattle, Orebro: 2.63 -> 0.35 m and 9.49 -> 7.21 m on drive seed
-        // 1 with 3 feedback seeds; 2.31 -> 0.32 m, 8.65 -> 2.61 m here)
-        // it must win clearly.
+        // The waypoint feedback in dead reckoning beats dead reckoning alone
+        // in every building (the building criterion; here Freiburg
+        // 101 15.57 -> 14.40 m, Orebro 8.30 -> 2.27 m, Seattle 1.99 ->
+        // 0.37 m), and where corridors give straight walls (Seattle,
+        // Orebro) it must win clearly.
         let f = row.feedback.as_ref().expect("feedback figures");
         let (off, on) = (f.off_pose_avg.0, f.on_pose_avg.0);
         eprintln!("{b}: feedback OFF {off:.2} m, ON {on:.2} m");
+        assert!(on < off, "{b}: feedback ON {on:.2} m vs OFF {off:.2} m");
         if b == "seattle" || b == "orebro" {
             assert!(
                 on < 0.75 * off,
