@@ -162,6 +162,7 @@ fn run(args: Args) -> anyhow::Result<()> {
         scans_missed = ports.scans.missed(),
         odom_missed = ports.odoms.missed(),
         feedback = c.feedback_applied,
+        heading_noise_scale = cycle.estimator().heading_noise_scale(),
         "estimator stopping"
     );
     Ok(())

@@ -63,6 +63,8 @@ pub fn feedback_comparison_of(
     let mut gates = (0.0, 0.0, 0.0, 0.0, 0.0);
     let mut cpu = (0.0, 0usize);
     let mut measurements = 0.0;
+    // (sum, smallest) of the learnt heading-noise factor over the ON runs.
+    let mut noise_scale = (0.0, f64::INFINITY);
     let mut no_measurement = [0.0; mfnav_estimation::NoMeasurement::ALL.len()];
     let runs = courses.len() * seeds;
     for (k, feedback) in [false, true].into_iter().enumerate() {
@@ -101,6 +103,8 @@ pub fn feedback_comparison_of(
                         / runs as f64;
                     gates.4 += c.feedback_too_uncertain as f64 / runs as f64;
                     measurements += c.measurements as f64 / runs as f64;
+                    noise_scale.0 += run.heading_noise_scale / runs as f64;
+                    noise_scale.1 = noise_scale.1.min(run.heading_noise_scale);
                     for (sum, n) in no_measurement.iter_mut().zip(c.no_measurement) {
                         *sum += n as f64 / runs as f64;
                     }
@@ -153,6 +157,7 @@ pub fn feedback_comparison_of(
             .collect(),
         heading_applied: gates.1,
         heading_rejected: gates.2,
+        heading_noise_scale: noise_scale,
         on_cpu_ms_per_scan: 1e3 * cpu.0 / cpu.1.max(1) as f64,
     })
 }

@@ -130,6 +130,10 @@ pub struct FeedbackComparison {
     pub heading_applied: f64,
     /// Heading measurements the heading gates rejected per ON run.
     pub heading_rejected: f64,
+    /// The factor on the motion model's heading noise each ON run had
+    /// learnt from the walls by its end (`Estimator::heading_noise_scale`):
+    /// (mean, smallest) over the ON runs; 1 is the configured model.
+    pub heading_noise_scale: (f64, f64),
     /// CPU per scan cycle in the ON runs, milliseconds.
     pub on_cpu_ms_per_scan: f64,
 }
@@ -378,7 +382,8 @@ fn print_feedback(f: &FeedbackComparison) {
     println!("{}", measurement_line(f));
 }
 
-/// How often the ON runs measured the waypoint, and why they did not.
+/// How often the ON runs measured the waypoint, why they did not, and the
+/// heading noise they learnt from the walls.
 pub fn measurement_line(f: &FeedbackComparison) -> String {
     let reasons: Vec<String> = f
         .no_measurement
@@ -386,13 +391,15 @@ pub fn measurement_line(f: &FeedbackComparison) -> String {
         .map(|(reason, n)| format!("{reason} {n:.1}"))
         .collect();
     format!(
-        "per ON run {:.1} waypoint measurements, {:.1} fed back; cycles without one: {}",
+        "per ON run {:.1} waypoint measurements, {:.1} fed back; cycles without one: {}; learnt heading noise x{:.2} (smallest x{:.2})",
         f.measurements,
         f.feedback_applied,
         if reasons.is_empty() {
             "none".to_string()
         } else {
             reasons.join(", ")
-        }
+        },
+        f.heading_noise_scale.0,
+        f.heading_noise_scale.1
     )
 }

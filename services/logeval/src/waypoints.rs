@@ -253,6 +253,9 @@ pub struct WaypointRun {
     pub errors: Vec<Option<WaypointError>>,
     /// The replay's trajectory and counters.
     pub replay: Replay,
+    /// The factor on the heading noise the estimator had learnt by the end
+    /// (`Estimator::heading_noise_scale`).
+    pub heading_noise_scale: f64,
 }
 
 /// Replays `log` from corrected pose `corrected[start]` (its raw scan, its
@@ -313,7 +316,11 @@ pub fn run_with_waypoints(
             next += 1;
         }
     })?;
-    Ok(WaypointRun { errors, replay: rp })
+    Ok(WaypointRun {
+        errors,
+        replay: rp,
+        heading_noise_scale: cycle.estimator().heading_noise_scale(),
+    })
 }
 
 /// Splits the waypoints into courses of `per_course` consecutive waypoints

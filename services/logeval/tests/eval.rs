@@ -204,6 +204,13 @@ fn a_short_mit_window_in_lidar_map_mode_beats_odometry() {
         f.feedback_applied,
         f.measurements
     );
+    // The heading noise the ON runs learnt: within the learner's bounds.
+    let (mean, least) = f.heading_noise_scale;
+    let min = mfnav_estimation::heading_noise::MIN_SCALE;
+    assert!(
+        (min..=1.0).contains(&least) && least <= mean && mean <= 1.0,
+        "learnt heading noise x{mean} (smallest x{least})"
+    );
     let loaded = mfnav_world::load_waypoints(dir.join("waypoints.yaml"), None).unwrap();
     assert_eq!(loaded.waypoints.len(), 4);
     let json = serde_json::to_value(r).unwrap();
