@@ -42,6 +42,9 @@
 //!   the constraint is much tighter than the pose spread); the narrowed pose
 //!   spread sets the waypoint spread. `feedback = false` is the paper's "Feedback OFF"
 //!   baseline.
+//! - In dead reckoning, the heading drift learnt from the walls' heading
+//!   measurements narrows the motion model's heading noise where the
+//!   odometry is better than the configured worst case ([`heading_noise`]).
 //!
 //! Configuration is [`EstimatorParams`] (serde, every key defaulted and
 //! documented, unknown keys rejected).
