@@ -1493,13 +1493,10 @@ impl Estimator {
 
     /// The factor on the motion model's heading noise learnt from the
     /// walls' heading measurements in dead reckoning
-    /// ([`crate::heading_noise`]); 1 with a map, or before any was learnt.
+    /// ([`crate::heading_noise`]); 1 with a map (the learner is never fed
+    /// there), or before any was learnt.
     pub fn heading_noise_scale(&self) -> f64 {
-        if self.field.is_some() {
-            1.0
-        } else {
-            self.heading_noise.scale()
-        }
+        self.heading_noise.scale()
     }
 
     /// The robot's heading measured by the first wall of `m` (map frame) and
@@ -1543,12 +1540,8 @@ impl Estimator {
         // With a map, the LIDAR bounds the spread and the model stays.
         if self.field.is_none() {
             let active = self.seq.active();
-            let scale = self.heading_noise.scale();
             let r_learnt = r.clamp(-wp.heading_gate_max, wp.heading_gate_max);
-            if let Some(k) = self
-                .heading_noise
-                .observe(active, r_learnt, sd, predicted, scale)
-            {
+            if let Some(k) = self.heading_noise.observe(active, r_learnt, sd, predicted) {
                 self.pose.set_heading_noise_scale(k);
             }
         }

@@ -51,23 +51,18 @@ impl HeadingNoiseLearner {
     /// first heading measurement (later ones are ignored: after the first,
     /// the filter has been corrected by the same wall), with measurement
     /// standard deviation `sd` and the filter's predicted heading variance
-    /// `predicted_var`, predicted with heading noise scaled by `scale`.
-    /// Returns the new scale when it learnt from the measurement.
-    pub fn observe(
-        &mut self,
-        waypoint: usize,
-        r: f64,
-        sd: f64,
-        predicted_var: f64,
-        scale: f64,
-    ) -> Option<f64> {
+    /// `predicted_var`, predicted with the heading noise this learner has
+    /// set so far ([`HeadingNoiseLearner::scale`]). Returns the new scale
+    /// when it learnt from the measurement.
+    pub fn observe(&mut self, waypoint: usize, r: f64, sd: f64, predicted_var: f64) -> Option<f64> {
         if self.learned_for == Some(waypoint) {
             return None;
         }
         self.learned_for = Some(waypoint);
-        if !(predicted_var > 0.0 && r.is_finite() && sd.is_finite() && scale > 0.0) {
+        if !(predicted_var > 0.0 && r.is_finite() && sd.is_finite()) {
             return None;
         }
+        let scale = self.scale();
         // The variance the configured model would have predicted (the
         // motion since the last fix dominates it).
         let configured = predicted_var / (scale * scale);
@@ -94,15 +89,13 @@ mod tests {
         assert_eq!(l.scale(), 1.0);
         // A 1 deg error where the model predicted a 20 deg spread.
         let var = 20f64.to_radians().powi(2);
-        let k1 = l.observe(0, 1f64.to_radians(), 0.0, var, 1.0).unwrap();
+        let k1 = l.observe(0, 1f64.to_radians(), 0.0, var).unwrap();
         assert!((k1 - (3.0f64 / 4.0).sqrt()).abs() < 1e-12, "{k1}");
         // The same waypoint again: ignored.
-        assert_eq!(l.observe(0, 0.5, 0.0, var, k1), None);
+        assert_eq!(l.observe(0, 0.5, 0.0, var), None);
         let mut k = k1;
         for w in 1..30 {
-            k = l
-                .observe(w, 1f64.to_radians(), 0.0, var * k * k, k)
-                .unwrap();
+            k = l.observe(w, 1f64.to_radians(), 0.0, var * k * k).unwrap();
         }
         assert!((k - (3.0f64 / 33.0).sqrt()).abs() < 1e-12, "{k}");
     }
@@ -112,16 +105,16 @@ mod tests {
         let mut l = HeadingNoiseLearner::default();
         let var = 0.04;
         for w in 0..10 {
-            l.observe(w, 0.01, 0.0, var * l.scale().powi(2), l.scale());
+            l.observe(w, 0.01, 0.0, var * l.scale().powi(2));
         }
         let k = l.scale();
         assert!(k < 0.5, "{k}");
         // The model, narrowed to k, predicted k^2 var: an error of the
         // configured model's size.
-        l.observe(10, var.sqrt(), 0.0, var * k * k, k);
+        l.observe(10, var.sqrt(), 0.0, var * k * k);
         assert_eq!(l.scale(), 1.0);
         for w in 11..100 {
-            l.observe(w, 0.0, 0.0, var, 1.0);
+            l.observe(w, 0.0, 0.0, var);
         }
         assert_eq!(l.scale(), 1.0);
     }
@@ -131,10 +124,10 @@ mod tests {
         let mut l = HeadingNoiseLearner::default();
         let var = 0.04;
         // An innovation no larger than the measurement's own noise.
-        l.observe(0, 0.1, 0.2, var, 1.0);
+        l.observe(0, 0.1, 0.2, var);
         assert!((l.scale() - 0.75f64.sqrt()).abs() < 1e-12);
-        assert_eq!(l.observe(1, f64::NAN, 0.1, var, 1.0), None);
-        assert_eq!(l.observe(2, 0.1, 0.1, 0.0, 1.0), None);
+        assert_eq!(l.observe(1, f64::NAN, 0.1, var), None);
+        assert_eq!(l.observe(2, 0.1, 0.1, 0.0), None);
         assert!(l.scale().is_finite());
     }
 }
