@@ -10,6 +10,7 @@ use crate::clock::now_ns;
 use crate::payload::Payload;
 use anyhow::Context as _;
 use zenoh::Wait as _;
+use zenoh::qos::CongestionControl;
 
 pub(super) struct ZenohLink<P: Payload> {
     _session: zenoh::Session,
@@ -49,7 +50,16 @@ impl<P: Payload> ZenohLink<P> {
         };
         let session = zenoh::open(config).wait().map_err(z)?;
         let (out, inp) = super::my_services(args);
-        let publisher = session.declare_publisher(out).wait().map_err(z)?;
+        // A publisher drops a message by default when its transmission
+        // queue stays full for a moment (a 1 MiB message is sixteen 64 KB
+        // fragments), which a loaded machine can cause; one lost message
+        // stalls a ping-pong for good. A request-reply benchmark waits
+        // instead, as the socket rows do.
+        let publisher = session
+            .declare_publisher(out)
+            .congestion_control(CongestionControl::Block)
+            .wait()
+            .map_err(z)?;
         let subscriber = session.declare_subscriber(inp).wait().map_err(z)?;
         ready(if args.role == Role::Pong { &port } else { "" });
         Ok(Self {
