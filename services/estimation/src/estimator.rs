@@ -383,10 +383,14 @@ pub struct Estimator {
     states: Vec<WaypointState>,
     seq: Sequencer,
     last_odom: Option<OdomSample>,
-    /// Stamp of the last odometry sample whose pose differed from the one
-    /// before it (odometry that froze and then catches up has moved over the
-    /// whole freeze, not over the last period).
+    /// Stamp of the last odometry sample whose position differed from the
+    /// one before it (odometry that froze and then catches up has moved
+    /// over the whole freeze, not over the last period).
     odom_moved_ns: u64,
+    /// The same for the heading: a position can freeze while the heading
+    /// still updates (seen in the MIT CSAIL log), and then the catch-up
+    /// step is judged over the position's freeze, the turn over its own.
+    odom_turned_ns: u64,
     /// The last real odometry samples (at most `ODOM_RATE_SAMPLES`, within
     /// `ODOM_RATE_BASELINE_S` and a little more of the newest): the velocity
     /// that bridges the gap to a scan's stamp.
@@ -705,6 +709,7 @@ impl Estimator {
             seq,
             last_odom: None,
             odom_moved_ns: 0,
+            odom_turned_ns: 0,
             recent_odom: Default::default(),
             pending: Pose2::default(),
             correction_due: true,
@@ -892,6 +897,7 @@ impl Estimator {
         let Some(last) = self.last_odom else {
             self.last_odom = Some(*odom);
             self.odom_moved_ns = odom.stamp_ns;
+            self.odom_turned_ns = odom.stamp_ns;
             remember_odom(&mut self.recent_odom, *odom);
             return OdomOutcome::First;
         };
@@ -917,6 +923,7 @@ impl Estimator {
                 self.flush_pending();
                 self.last_odom = Some(*odom);
                 self.odom_moved_ns = odom.stamp_ns;
+                self.odom_turned_ns = odom.stamp_ns;
                 self.recent_odom.clear();
                 remember_odom(&mut self.recent_odom, *odom);
                 return OdomOutcome::Reanchored;
@@ -929,14 +936,22 @@ impl Estimator {
         // The motion since the odometry last moved: a frozen odometry that
         // catches up reports the motion of the whole freeze; samples stamped
         // in bursts (on arrival) are judged over at least `jump_window_s`.
-        let window =
-            ((odom.stamp_ns.saturating_sub(self.odom_moved_ns)) as f64 * 1e-9).max(m.jump_window_s);
+        let since = |t: u64| (odom.stamp_ns.saturating_sub(t) as f64 * 1e-9).max(m.jump_window_s);
+        let (window, turn_window) = (since(self.odom_moved_ns), since(self.odom_turned_ns));
         let allowed = m.max_speed * window + m.jump_margin;
-        let allowed_turn = m.max_yaw_rate * window + m.jump_margin;
+        let allowed_turn = m.max_yaw_rate * turn_window + m.jump_margin;
         self.last_odom = Some(*odom);
         remember_odom(&mut self.recent_odom, *odom);
-        if delta != Pose2::default() {
+        // The samples themselves, not `delta`: the relative pose of two
+        // equal poses is not exactly zero in floating point (1e-14 to 5e-14
+        // m at 574 m from the odometry's origin), so a frozen odometry
+        // looked as if it moved at every sample and its catch-up, the
+        // motion of the whole freeze, as a jump.
+        if odom.pose.position() != last.pose.position() {
             self.odom_moved_ns = odom.stamp_ns;
+        }
+        if odom.pose.yaw != last.pose.yaw {
+            self.odom_turned_ns = odom.stamp_ns;
         }
         if step > allowed || turn > allowed_turn {
             self.counters.kidnaps += 1;
@@ -946,7 +961,7 @@ impl Estimator {
             let sxy = m.kidnap_sigma_xy.min(m.max_speed * window + m.jump_margin);
             let syaw = m
                 .kidnap_sigma_yaw
-                .min(m.max_yaw_rate * window + m.jump_margin);
+                .min(m.max_yaw_rate * turn_window + m.jump_margin);
             // Apply what is pending, then spread: the jump itself is not
             // integrated (it is not a motion the robot can have made).
             self.flush_pending();

@@ -7,7 +7,7 @@ use mfnav_estimation::{
     Estimator, EstimatorError, EstimatorParams, GnssFix, GnssOutcome, Mode, NoMeasurement,
     OdomOutcome, PoseFilterParams, ScanRejection, WaypointFilter, WaypointParams, WaypointStatus,
 };
-use mfnav_geom::{Gaussian2, Point2, Pose2, Scan};
+use mfnav_geom::{Gaussian2, Point2, Pose2, Scan, normalize_angle};
 use mfnav_world::{Constraint, Waypoint, WaypointList};
 use rand::RngExt;
 
@@ -144,6 +144,70 @@ fn odometry_gating_kidnap_and_time_going_backwards() {
         OdomOutcome::Accumulated
     );
     assert_eq!(est.counters().odom_rejected, 2);
+}
+
+/// Odometry that freezes and then catches up has moved over the whole
+/// freeze: its catch-up step is integrated, not taken for a jump. The
+/// samples are the MIT CSAIL log's (574 m from its odometry's origin, where
+/// the relative pose of two equal samples is not exactly zero): the pose
+/// stood still for 1.07 s, then 0.855 m and 50 deg arrived at once; later
+/// the position froze for 0.64 s while the heading still updated, then
+/// 0.834 m arrived. Both were kidnaps when a freeze was told by the relative
+/// pose, judged over the 0.2 s `jump_window_s` (0.8 m allowed).
+#[test]
+fn frozen_odometry_that_catches_up_is_integrated_not_a_kidnap() {
+    let deg = |d: f64| d.to_radians();
+    let ms = |t: u64| t * 1_000_000;
+    let start = Pose2::new(574.078178, -2.712098, deg(165.24659));
+    // The bug this guards against: equal samples, a relative pose not zero.
+    assert_ne!(start.between(start), Pose2::default());
+    let mut est = dr(EstimatorParams::default(), vec![], Pose2::default(), 0.01);
+    assert_eq!(est.on_odom(&odom(0, start)), OdomOutcome::First);
+    for k in 1..=5 {
+        let o = est.on_odom(&odom(ms(210 * k), start));
+        assert_eq!(o, OdomOutcome::Accumulated, "frozen sample {k}");
+    }
+    let caught_up = Pose2::new(573.246529, -2.515425, deg(-145.05446));
+    let o = est.on_odom(&odom(ms(1070), caught_up));
+    assert_eq!(o, OdomOutcome::Predicted);
+    let moved = start.between(caught_up);
+    let mean = est.pose().mean;
+    assert!(
+        (mean.position().norm() - moved.position().norm()).abs() < 0.15
+            && normalize_angle(mean.yaw - moved.yaw).abs() < deg(10.0),
+        "the catch-up was not integrated: {mean:?} against {moved:?}"
+    );
+    assert_eq!(est.counters().kidnaps, 0);
+    // Only the position freezes; the heading keeps updating.
+    let mut est = dr(EstimatorParams::default(), vec![], Pose2::default(), 0.01);
+    let frozen_at = Pose2::new(563.9072, -11.2661, deg(-131.77));
+    assert_eq!(est.on_odom(&odom(0, frozen_at)), OdomOutcome::First);
+    for (k, yaw) in [-132.45, -134.54].into_iter().enumerate() {
+        let t = ms(210 * (k as u64 + 1));
+        let o = est.on_odom(&odom(
+            t,
+            Pose2 {
+                yaw: deg(yaw),
+                ..frozen_at
+            },
+        ));
+        assert!(!matches!(o, OdomOutcome::Kidnapped { .. }), "{o:?}");
+    }
+    let here = Pose2::new(563.3184, -11.8574, deg(-135.76));
+    let o = est.on_odom(&odom(ms(640), here));
+    assert_eq!(o, OdomOutcome::Predicted);
+    assert_eq!(est.counters().kidnaps, 0);
+    // A freeze widens what counts as motion only by what the robot can
+    // drive in it: 5 m after 1 s of standing still is still a jump.
+    assert_eq!(est.on_odom(&odom(ms(1640), here)), OdomOutcome::Accumulated);
+    let o = est.on_odom(&odom(
+        ms(1660),
+        Pose2 {
+            x: here.x + 5.0,
+            ..here
+        },
+    ));
+    assert!(matches!(o, OdomOutcome::Kidnapped { .. }), "{o:?}");
 }
 
 #[test]
