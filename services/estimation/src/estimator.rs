@@ -958,10 +958,8 @@ impl Estimator {
             // The robot moved at most what it physically can in the window:
             // spread by that, not by a fixed guess (a glitch of the odometry
             // must not throw a localised filter across the building).
-            let sxy = m.kidnap_sigma_xy.min(m.max_speed * window + m.jump_margin);
-            let syaw = m
-                .kidnap_sigma_yaw
-                .min(m.max_yaw_rate * turn_window + m.jump_margin);
+            let sxy = m.kidnap_sigma_xy.min(allowed);
+            let syaw = m.kidnap_sigma_yaw.min(allowed_turn);
             // Apply what is pending, then spread: the jump itself is not
             // integrated (it is not a motion the robot can have made).
             self.flush_pending();

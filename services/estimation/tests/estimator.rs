@@ -182,8 +182,10 @@ fn frozen_odometry_that_catches_up_is_integrated_not_a_kidnap() {
     let mut est = dr(EstimatorParams::default(), vec![], Pose2::default(), 0.01);
     let frozen_at = Pose2::new(563.9072, -11.2661, deg(-131.77));
     assert_eq!(est.on_odom(&odom(0, frozen_at)), OdomOutcome::First);
-    for (k, yaw) in [-132.45, -134.54].into_iter().enumerate() {
-        let t = ms(210 * (k as u64 + 1));
+    // The log's stamps (from 1134864748.108 s): the last heading update
+    // 0.21 s before the catch-up.
+    for (t, yaw) in [(219, -132.45), (430, -134.54)] {
+        let t = ms(t);
         let o = est.on_odom(&odom(
             t,
             Pose2 {
